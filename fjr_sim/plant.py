@@ -1,0 +1,50 @@
+"""The simulated plant: true arm model, motor band, zero-order hold over the control period.
+
+Both the pure trial loop and the ROS plant node step this object, so they integrate identically.
+"""
+
+import math
+
+from fjr_sim.dynamics import ArmModel
+from fjr_sim.integrate import advance
+from fjr_sim.motor import apply_band
+from fjr_sim.state import State
+
+
+class Plant:
+    """The arm carrying `payload` [kg], advanced one control period (`period_ns` [ns]) per step."""
+
+    def __init__(self, config, payload, period_ns, x0):
+        self.model = ArmModel(config.robot, payload)
+        self.motor = config.motor
+        self.spec = config.plant
+        self.period = period_ns / 1e9
+        self.state = State(*x0)
+        self.steps = 0
+
+    def applied_torque(self, tau1, tau2):
+        """Torques [N·m] the motors give for commanded ones at the current rotor speeds."""
+        s = self.state
+        return apply_band(self.motor, tau1, s.dth1), apply_band(self.motor, tau2, s.dth2)
+
+    def step(self, tau1, tau2):
+        """Hold the commanded torques [N·m] (clipped to the band) over one period; return applied."""
+        applied = self.applied_torque(tau1, tau2)
+        self.state = State._make(advance(self.model, self.state, *applied, self.period,
+                                         self.spec.substeps))
+        self.steps += 1
+        return applied
+
+    def runaway(self):
+        """Why the state counts as diverged (non-finite or runaway), or '' if it does not."""
+        s = self.state
+        for name, value in zip(s._fields, s):
+            if not math.isfinite(value):
+                return f'{name} is not finite ({value!r})'
+        for name in ('q1', 'q2', 'th1', 'th2'):
+            if abs(getattr(s, name)) > self.spec.runaway_angle:
+                return f'|{name}| > plant.runaway_angle = {self.spec.runaway_angle:g} rad'
+        for name in ('dq1', 'dq2', 'dth1', 'dth2'):
+            if abs(getattr(s, name)) > self.spec.runaway_speed:
+                return f'|{name}| > plant.runaway_speed = {self.spec.runaway_speed:g} rad/s'
+        return ''

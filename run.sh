@@ -1,0 +1,65 @@
+#!/usr/bin/env bash
+# fjr's two commands: `bash run.sh study` (set up, then the DLCC study over ROS 2) and
+# `bash run.sh test` (set up, then lint and the whole test suite). Extra arguments go to the job.
+set -euo pipefail
+cd "$(dirname "$0")"
+top=$(pwd)
+
+# DDS stays on this host; nothing here may send discovery traffic off it.
+export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+export MPLBACKEND=Agg
+export PYTHONDONTWRITEBYTECODE=1
+
+venv="$top/.venv"
+py_cmd=$(command -v python3.11 || command -v python3 || true)
+if [ -z "$py_cmd" ]; then
+  echo "run.sh: Python 3.11 is required (Debian 12: apt-get install python3)" >&2
+  exit 1
+fi
+if ! "$py_cmd" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))'; then
+  echo "run.sh: Python 3.11 is required, found $("$py_cmd" --version) at $py_cmd" >&2
+  exit 1
+fi
+
+if [ ! -x "$venv/bin/python" ]; then
+  if ! "$py_cmd" -m venv "$venv" 2>/dev/null; then
+    rm -rf "$venv"
+    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+      echo "run.sh: installing python3-venv (Debian's venv module)"
+      apt-get update -qq && apt-get install -y -qq python3-venv >/dev/null
+      "$py_cmd" -m venv "$venv"
+    else
+      echo "run.sh: '$py_cmd -m venv' failed; on Debian: sudo apt-get install python3-venv" >&2
+      exit 1
+    fi
+  fi
+fi
+
+stamp="$venv/.requirements.sha256"
+want=$(sha256sum requirements.txt | cut -d' ' -f1)
+if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
+  echo "run.sh: installing the pinned environment into .venv (one time)"
+  "$venv/bin/python" -m pip install -q --disable-pip-version-check -r requirements.txt
+  echo "$want" > "$stamp"
+fi
+export PATH="$venv/bin:$PATH"
+
+job="${1:-}"
+[ $# -gt 0 ] && shift
+case "$job" in
+  study)
+    # Build the package the way a ROS 2 workspace does, so `ros2 run fjr ...` resolution works.
+    colcon --log-base log build --base-paths . --build-base build --install-base install \
+      --symlink-install --event-handlers console_direct- >/dev/null
+    export AMENT_PREFIX_PATH="$top/install/fjr:$venv${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
+    exec python -m fjr_dlcc.launch_study "$@"
+    ;;
+  test)
+    ruff check .
+    exec python -m pytest "$@"
+    ;;
+  *)
+    echo "usage: bash run.sh study [options] | bash run.sh test [pytest options]" >&2
+    exit 2
+    ;;
+esac
