@@ -1,0 +1,1 @@
+"""fjr_dlcc: DLCC constraints, search, study and recordings; no ROS outside node.py."""

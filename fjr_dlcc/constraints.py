@@ -1,0 +1,80 @@
+"""The DLCC constraints on one trial (paper §4): actuator (eqs. 9–11) and tip accuracy.
+
+actuator: at every control sample each joint's commanded torque lies in its motor's torque–speed
+band (utilization ≤ 1); accuracy: the tip is within R_p of the desired point. A trial that
+diverged fails whatever its recorded samples show.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ConstraintResult:
+    """How one constraint fares on a trial, at its tightest sample."""
+
+    name: str  # 'actuator' | 'accuracy'
+    passed: bool
+    worst: float  # max utilization [-] or max tip error [m]
+    limit: float  # 1 or R_p [m]
+    time_s: float  # where it is tightest [s]
+    joint: int  # 1 or 2 for the actuator, 0 for accuracy (the tip)
+
+    @property
+    def margin(self):
+        """limit − worst: how much room is left (negative: violated) [-] or [m]."""
+        return self.limit - self.worst
+
+    @property
+    def ratio(self):
+        """worst / limit: > 1 when violated [-]."""
+        return self.worst / self.limit
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """Both constraints on a trial, and which one binds."""
+
+    actuator: ConstraintResult
+    accuracy: ConstraintResult
+    diverged: bool
+    reason: str
+
+    @property
+    def passed(self):
+        """Both constraints hold on every sample and the trial reached the end of the path."""
+        return self.actuator.passed and self.accuracy.passed and not self.diverged
+
+    @property
+    def binding(self):
+        """The violated constraint with the larger ratio; if none is, the tighter one."""
+        failed = [c for c in (self.actuator, self.accuracy) if not c.passed]
+        return max(failed or (self.actuator, self.accuracy), key=lambda c: c.ratio)
+
+
+def _nan_to_inf(values):
+    return np.where(np.isnan(values), np.inf, values)
+
+
+def actuator_constraint(trial):
+    """Max utilization over samples and joints, with the joint and time where it occurs."""
+    u = _nan_to_inf(trial.joint_utilization)
+    k, joint = np.unravel_index(int(np.argmax(u)), u.shape)
+    worst = float(u[k, joint])
+    return ConstraintResult('actuator', worst <= 1.0, worst, 1.0, float(trial.t[k]),
+                            int(joint) + 1)
+
+
+def accuracy_constraint(trial, r_p):
+    """Max tip error over samples against R_p [m], with the time where it occurs."""
+    e = _nan_to_inf(trial.tip_error)
+    k = int(np.argmax(e))
+    worst = float(e[k])
+    return ConstraintResult('accuracy', worst <= r_p, worst, float(r_p), float(trial.t[k]), 0)
+
+
+def evaluate(trial, r_p):
+    """Verdict of a trial against the actuator band and the allowed deviation R_p [m]."""
+    return Verdict(actuator_constraint(trial), accuracy_constraint(trial, r_p),
+                   trial.diverged or not trial.complete, trial.reason)
