@@ -44,15 +44,16 @@ def check_hurwitz(gains):
     """Raise GainError, with the computed roots, unless every root has a negative real part."""
     roots = error_roots(gains)
     if not np.all(roots.real < 0.0):
-        shown = ', '.join(f'{r.real:.4g}{r.imag:+.4g}j' if abs(r.imag) > 1e-12 else f'{r.real:.4g}'
-                          for r in roots)
+        shown = ', '.join(
+            f'{r.real:.4g}{r.imag:+.4g}j' if abs(r.imag) > 1e-12 else f'{r.real:.4g}'
+            for r in roots)
         raise GainError(
             f'controller.gains {tuple(gains)} give unstable error dynamics: roots {shown} '
             '(every root needs a negative real part)')
 
 
 def resolve_gains(spec):
-    """Gains for a ControllerSpec: explicit `gains` (checked) or from `poles`; () for feedforward."""
+    """Gains of a ControllerSpec: explicit `gains` (checked) or from `poles`; () if open loop."""
     order = RELATIVE_DEGREE[spec.method]
     if order == 0:
         return ()

@@ -9,7 +9,7 @@ from fjr_sim.state import State
 
 
 def _fourth_order_v(gains, e, de, dde, d3e, d4q_d):
-    """v = q_d⁗ − k3·e⃛ − k2·ë − k1·ė − k0·e (paper eq. 5 with r = 4)."""
+    """V = q_d⁗ − k3·e⃛ − k2·ë − k1·ė − k0·e (paper eq. 5 with r = 4)."""
     k0, k1, k2, k3 = gains
     return d4q_d - k3 * d3e - k2 * dde - k1 * de - k0 * e
 
@@ -60,7 +60,7 @@ class RotorFL:
     def torque(self, t, x):
         """Torque [N·m] at time t [s] and state x."""
         rr = rotor_reference(self.model, self.reference(t))
-        q1, q2, th1, th2, dq1, dq2, dth1, dth2 = x
+        q1, q2, th1, th2, _, _, dth1, dth2 = x
         K, Jr, kp, kd = self.model.K, self.model.Jr, self.kp, self.kd
         v1 = rr.ddth[0] - kd * (dth1 - rr.dth[0]) - kp * (th1 - rr.th[0])
         v2 = rr.ddth[1] - kd * (dth2 - rr.dth[1]) - kp * (th2 - rr.th[1])

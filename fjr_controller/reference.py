@@ -1,4 +1,4 @@
-"""References along the path: joint jets (cached per control sample), rotor reference, nominal torque.
+"""References along the path: joint jets cached per sample, rotor reference, nominal torque.
 
 The rotor reference comes from the flexible model's inverse dynamics: K·(th_d − q_d) = D·q̈_d + c,
 so th_d = q_d + s/K, θ̇_d = q̇_d + ṡ/K, θ̈_d = q̈_d + s̈/K, and the nominal (exact feedforward)

@@ -26,7 +26,7 @@ from fjr_sim.clock import sample_count, sample_time
 from fjr_sim.dynamics import ArmModel
 from fjr_sim.params import ConfigError, load_config
 from fjr_sim.path import DesiredPath, PathError
-from fjr_sim.plant import Plant
+from fjr_sim.plant import Plant, divergence_reason
 from fjr_sim.state import STATE_NAMES
 
 CSV_COLUMNS = ('t', *STATE_NAMES, 'tau1_cmd', 'tau2_cmd', 'tau1', 'tau2', 'tip_x', 'tip_y',
@@ -75,7 +75,8 @@ def simulate(setup):
     At each sample k: record the state, stop if it ran away, compute the command, stop if it is
     not finite, and (k < N) hold it, clipped to the motor band, over one period.
     """
-    plant = Plant(setup.config, setup.payload, setup.period_ns, setup.x0)
+    c = setup.config
+    plant = Plant(c.robot, c.motor, c.plant, setup.payload, setup.period_ns, setup.x0)
     torque = setup.law.torque
     states, commands = [], []
     reason = ''
@@ -94,7 +95,7 @@ def simulate(setup):
         if k < setup.steps:
             plant.step(tau1, tau2)
     if reason:
-        reason = f'diverged at t = {sample_time(len(states) - 1, setup.period_ns):.6g} s: {reason}'
+        reason = divergence_reason(sample_time(len(states) - 1, setup.period_ns), reason)
     return states, commands, reason
 
 
@@ -238,7 +239,8 @@ def main(argv=None):
     """Command line: run one trial, write its CSV, print its summary."""
     parser = argparse.ArgumentParser(prog='python -m fjr_controller.trial', description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument('--config', required=True, help='ROS 2 parameters YAML (config/paper.yaml)')
+    parser.add_argument('--config', required=True,
+                        help='ROS 2 parameters YAML (config/paper.yaml)')
     parser.add_argument('--payload', type=float, required=True, help='true payload [kg]')
     parser.add_argument('--out', help='CSV of every control sample')
     add_controller_options(parser)

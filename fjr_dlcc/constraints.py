@@ -23,12 +23,12 @@ class ConstraintResult:
 
     @property
     def margin(self):
-        """limit − worst: how much room is left (negative: violated) [-] or [m]."""
+        """Limit − worst: how much room is left (negative: violated) [-] or [m]."""
         return self.limit - self.worst
 
     @property
     def ratio(self):
-        """worst / limit: > 1 when violated [-]."""
+        """Worst / limit: > 1 when violated [-]."""
         return self.worst / self.limit
 
 

@@ -1,7 +1,8 @@
 """The DLCC study: every method of a config, by search and by the coefficient method, and a report.
 
     python -m fjr_dlcc.study --config config/paper.yaml --out results/paper
-    python -m fjr_dlcc.study --config config/paper.yaml --out results/sweep --sweep-poles -5,-10,-20,-40
+    python -m fjr_dlcc.study --config config/paper.yaml --out results/sweep \
+        --sweep-poles -5,-10,-20,-40
 
 Writes DIR/summary.json, DIR/report.md and its plots, and each trial's samples to
 DIR/trials/<method>/ (or, run by the ROS supervisor, a rosbag2 recording per trial under bags/).
@@ -123,7 +124,8 @@ def method_summary(result):
     s = result.search
     search_entry = {
         'dlcc_kg': s.dlcc, 'binding': None, 'joint': None, 'time_s': None, 'margin': None,
-        'failing_payload_kg': s.failing_payload, 'trials': [trial_entry(r) for r in result.records],
+        'failing_payload_kg': s.failing_payload,
+        'trials': [trial_entry(r) for r in result.records],
         'non_monotonic_kg': s.non_monotonic, 'notes': s.notes,
     }
     if s.failing is not None:
@@ -138,7 +140,8 @@ def method_summary(result):
     if c is not None:
         dlcc = _finite_or_none(c.dlcc)
         coefficient = {
-            'dlcc_kg': dlcc, 'c': _finite_or_none(c.c), 'c_actuator': _finite_or_none(c.c_actuator),
+            'dlcc_kg': dlcc, 'c': _finite_or_none(c.c),
+            'c_actuator': _finite_or_none(c.c_actuator),
             'c_accuracy': _finite_or_none(c.c_accuracy), 'extra_load_kg': _finite_or_none(
                 c.extra_load), 'm_ref_kg': c.m_ref, 'binding': c.binding, 'joint': c.joint,
             'time_s': c.time_s,
@@ -239,7 +242,7 @@ def print_table(summary, file=sys.stdout):
           f'{"paper [kg]":>10}', file=file)
     for method, c in summary['controllers'].items():
         coef = c['coefficient']['dlcc_kg']
-        print(f'{method:<12} {c["search"]["dlcc_kg"]:>11.3f} {str(c["search"]["binding"]):>9} '
+        print(f'{method:<12} {c["search"]["dlcc_kg"]:>11.3f} {c["search"]["binding"]!s:>9} '
               f'{"—" if coef is None else f"{coef:.3f}":>10} '
               f'{c["paper_dlcc_kg"] or float("nan"):>10.2f}', file=file)
 
@@ -248,7 +251,8 @@ def main(argv=None):
     """Command line of the in-process study."""
     parser = argparse.ArgumentParser(prog='python -m fjr_dlcc.study', description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument('--config', required=True, help='ROS 2 parameters YAML (config/paper.yaml)')
+    parser.add_argument('--config', required=True,
+                        help='ROS 2 parameters YAML (config/paper.yaml)')
     parser.add_argument('--out', required=True, help='output folder')
     parser.add_argument('--sweep-poles', help='comma-separated pole locations [1/s], e.g. -5,-10')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')

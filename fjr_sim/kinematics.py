@@ -41,7 +41,7 @@ def cos_sin_jets(phi):
     """Jets of cos φ and sin φ up to the order of the jet `phi` = (φ, φ̇, φ̈, φ⃛, φ⁗), order ≤ 4."""
     order = len(phi) - 1
     p0 = phi[0]
-    p1, p2, p3, p4 = (tuple(phi[1:]) + (0.0, 0.0, 0.0, 0.0))[:4]
+    p1, p2, p3, p4 = (*phi[1:], 0.0, 0.0, 0.0, 0.0)[:4]
     c, s = math.cos(p0), math.sin(p0)
     p1s = p1 * p1
     cos_jet = (c, -s * p1, -c * p1s - s * p2, s * p1s * p1 - 3.0 * c * p1 * p2 - s * p3,
@@ -74,7 +74,7 @@ def inverse_jet(l1, l2, x_jet, y_jet, elbow=1.0):
         raise KinematicsError(f'the arm is singular at q2 = {q2!r} rad (sin q2 = 0)')
     q1_jet, q2_jet = [q1], [q2]
     for n in range(1, len(x_jet)):
-        rx, ry = forward_jet(l1, l2, tuple(q1_jet) + (0.0,), tuple(q2_jet) + (0.0,))
+        rx, ry = forward_jet(l1, l2, (*q1_jet, 0.0), (*q2_jet, 0.0))
         bx = x_jet[n] - rx[n]
         by = y_jet[n] - ry[n]
         q1_jet.append((j22 * bx - j12 * by) / det)

@@ -3,6 +3,9 @@
 The file is a ROS 2 parameters file (`/**: ros__parameters: {...}`) so that
 `ros2 run fjr <node> --ros-args --params-file config/paper.yaml` reads it as it is; nested keys
 become dotted ROS parameter names (`robot.l1`). SI units and radians everywhere.
+
+Each field carries its description (with unit) and allowed range as metadata: `__post_init__`
+validates from it, and the nodes declare their ROS parameters from it (fjr_sim.node).
 """
 
 from dataclasses import MISSING, asdict, dataclass, field, fields
@@ -16,7 +19,12 @@ class ConfigError(ValueError):
     """A configuration value is missing, of the wrong type or outside its allowed range."""
 
 
-def _check_range(name, value, lo=-math.inf, hi=math.inf, lo_open=False, hi_open=False):
+def range_text(lo=-math.inf, hi=math.inf, lo_open=False, hi_open=False):
+    """An interval as text, e.g. '(0, inf)'."""
+    return f'{"(" if lo_open else "["}{lo:g}, {hi:g}{")" if hi_open else "]"}'
+
+
+def check_range(name, value, lo=-math.inf, hi=math.inf, lo_open=False, hi_open=False):
     """Raise ConfigError unless `value` is a finite number in the interval from `lo` to `hi`."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(f'{name} must be a number, got {value!r}')
@@ -25,51 +33,121 @@ def _check_range(name, value, lo=-math.inf, hi=math.inf, lo_open=False, hi_open=
     below = value <= lo if lo_open else value < lo
     above = value >= hi if hi_open else value > hi
     if below or above:
-        left = '(' if lo_open else '['
-        right = ')' if hi_open else ']'
-        raise ConfigError(f'{name} = {value!r} is outside the allowed range {left}{lo}, {hi}{right}')
+        raise ConfigError(f'{name} = {value!r} is outside the allowed range '
+                          f'{range_text(lo, hi, lo_open, hi_open)}')
 
 
-def _check_choice(name, value, choices):
-    if value not in choices:
-        raise ConfigError(f'{name} = {value!r} is not one of {", ".join(map(repr, choices))}')
+def number(doc, default=MISSING, lo=-math.inf, hi=math.inf, lo_open=False, hi_open=False,
+           integer=False):
+    """A numeric field with its description (unit in brackets) and allowed range."""
+    meta = {'doc': doc, 'kind': 'int' if integer else 'float',
+            'range': (lo, hi, lo_open, hi_open)}
+    return field(default=default, metadata=meta)
+
+
+def choice(doc, default, choices):
+    """A string field that takes one of `choices`."""
+    return field(default=default, metadata={'doc': doc, 'kind': 'str', 'choices': choices})
+
+
+def flag(doc, default):
+    """A boolean field."""
+    return field(default=default, metadata={'doc': doc, 'kind': 'bool'})
+
+
+def numbers(doc, default=MISSING, choices=None, min_length=0):
+    """A tuple-of-numbers field (or of strings from `choices`)."""
+    kind = 'str_list' if choices else 'float_list'
+    return field(default=default, metadata={'doc': doc, 'kind': kind, 'choices': choices,
+                                            'min_length': min_length})
+
+
+def text(doc, default):
+    """A free string field (validated by its class)."""
+    return field(default=default, metadata={'doc': doc, 'kind': 'str'})
+
+
+def field_description(f):
+    """The field's description with its allowed values, as shown on its ROS parameter."""
+    meta = f.metadata
+    if meta.get('range'):
+        return f'{meta["doc"]}, range {range_text(*meta["range"])}'
+    if meta.get('choices'):
+        return f'{meta["doc"]}, one of: {", ".join(meta["choices"])}'
+    return meta['doc']
+
+
+def _validate_fields(obj, section):
+    for f in fields(obj):
+        name, value, meta = f'{section}.{f.name}', getattr(obj, f.name), f.metadata
+        kind = meta['kind']
+        if kind in ('float', 'int'):
+            if kind == 'int' and (isinstance(value, bool) or not isinstance(value, int)):
+                raise ConfigError(f'{name} must be an integer, got {value!r}')
+            check_range(name, value, *meta['range'])
+            if kind == 'float':
+                object.__setattr__(obj, f.name, float(value))
+        elif kind == 'bool':
+            if not isinstance(value, bool):
+                raise ConfigError(f'{name} must be true or false, got {value!r}')
+        elif kind == 'str':
+            if meta.get('choices') and value not in meta['choices']:
+                raise ConfigError(
+                    f'{name} = {value!r} is not one of {", ".join(map(repr, meta["choices"]))}')
+            if not isinstance(value, str):
+                raise ConfigError(f'{name} must be a string, got {value!r}')
+        else:
+            if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)):
+                raise ConfigError(f'{name} must be a list, got {value!r}')
+            if len(value) < meta['min_length']:
+                raise ConfigError(f'{name} needs at least {meta["min_length"]} value(s)')
+            for i, item in enumerate(value):
+                if kind == 'float_list':
+                    check_range(f'{name}[{i}]', item)
+                elif item not in meta['choices']:
+                    raise ConfigError(f'{name}[{i}] = {item!r} is not one of '
+                                      f'{", ".join(map(repr, meta["choices"]))}')
+            object.__setattr__(obj, f.name, tuple(
+                float(v) for v in value) if kind == 'float_list' else tuple(value))
+
+
+POSITIVE = {'lo': 0.0, 'lo_open': True}
+NON_NEGATIVE = {'lo': 0.0}
 
 
 @dataclass(frozen=True)
 class Robot:
     """Two-link planar arm with elastic joints (Spong's reduced model), horizontal plane."""
 
-    l1: float  # link 1 length [m]
-    l2: float  # link 2 length [m]
-    m1: float  # link 1 mass [kg]
-    m2: float  # link 2 mass [kg]
-    lc1: float  # joint 1 to link 1 centre of mass [m]
-    lc2: float  # joint 2 to link 2 centre of mass [m]
-    I1: float  # link 1 inertia about its centre of mass [kg·m²]
-    I2: float  # link 2 inertia about its centre of mass [kg·m²]
-    m_ee: float  # end-effector point mass at the tip of link 2, without payload [kg]
-    Jr: float  # rotor inertia reflected to the link side of the gear, both joints [kg·m²]
-    K: float  # joint stiffness, both joints [N·m/rad]
+    l1: float = number('link 1 length [m]', **POSITIVE)
+    l2: float = number('link 2 length [m]', **POSITIVE)
+    m1: float = number('link 1 mass [kg]', **NON_NEGATIVE)
+    m2: float = number('link 2 mass [kg]', **NON_NEGATIVE)
+    lc1: float = number('joint 1 to link 1 centre of mass, at most l1 [m]', **NON_NEGATIVE)
+    lc2: float = number('joint 2 to link 2 centre of mass, at most l2 [m]', **NON_NEGATIVE)
+    I1: float = number('link 1 inertia about its centre of mass [kg·m²]', **NON_NEGATIVE)
+    I2: float = number('link 2 inertia about its centre of mass [kg·m²]', **NON_NEGATIVE)
+    m_ee: float = number('end-effector point mass at the tip, without payload [kg]',
+                         **NON_NEGATIVE)
+    Jr: float = number('rotor inertia reflected to the link side, both joints [kg·m²]',
+                       **POSITIVE)
+    K: float = number('joint stiffness, both joints [N·m/rad]', **POSITIVE)
 
     def __post_init__(self):
-        for name in ('l1', 'l2', 'Jr', 'K'):
-            _check_range(f'robot.{name}', getattr(self, name), 0.0, lo_open=True)
-        for name in ('m1', 'm2', 'I1', 'I2', 'm_ee'):
-            _check_range(f'robot.{name}', getattr(self, name), 0.0)
-        _check_range('robot.lc1', self.lc1, 0.0, self.l1)
-        _check_range('robot.lc2', self.lc2, 0.0, self.l2)
+        _validate_fields(self, 'robot')
+        check_range('robot.lc1', self.lc1, 0.0, self.l1)
+        check_range('robot.lc2', self.lc2, 0.0, self.l2)
 
 
 @dataclass(frozen=True)
 class Motor:
     """DC motor torque–speed line (paper eq. 9), the same motor at both joints."""
 
-    tau_stall: float  # stall torque [N·m]
-    w_noload: float  # no-load speed [rad/s]
+    tau_stall: float = number('stall torque [N·m]', **POSITIVE)
+    w_noload: float = number('no-load speed [rad/s]', **POSITIVE)
 
     def __post_init__(self):
-        _check_range('motor.tau_stall', self.tau_stall, 0.0, lo_open=True)
-        _check_range('motor.w_noload', self.w_noload, 0.0, lo_open=True)
+        _validate_fields(self, 'motor')
 
 
 ELBOWS = ('positive', 'negative')
@@ -79,23 +157,17 @@ ELBOWS = ('positive', 'negative')
 class PathSpec:
     """Desired tip path: polynomial coefficients per axis, ascending powers of t."""
 
-    x: tuple  # x_d(t) = x[0] + x[1]·t + x[2]·t² + … [m, m/s, m/s², …]
-    y: tuple  # y_d(t) likewise [m, m/s, m/s², …]
-    duration: float  # T, the path runs over t in [0, T] [s]
-    elbow: str = 'positive'  # sign of the elbow angle q2 along the path
-    singularity_margin: float = 0.05  # smallest |sin q2| allowed along the path [-]
+    x: tuple = numbers('x_d(t) coefficients, ascending powers of t [m, m/s, m/s², …]',
+                       min_length=1)
+    y: tuple = numbers('y_d(t) coefficients, ascending powers of t [m, m/s, m/s², …]',
+                       min_length=1)
+    duration: float = number('path duration T, t in [0, T] [s]', **POSITIVE)
+    elbow: str = choice('sign of the elbow angle q2 along the path', 'positive', ELBOWS)
+    singularity_margin: float = number('smallest |sin q2| allowed along the path [-]', 0.05,
+                                       0.0, 1.0, hi_open=True)
 
     def __post_init__(self):
-        for axis in ('x', 'y'):
-            coefficients = getattr(self, axis)
-            if not isinstance(coefficients, (tuple, list)) or not coefficients:
-                raise ConfigError(f'path.{axis} must be a non-empty list of coefficients')
-            for i, c in enumerate(coefficients):
-                _check_range(f'path.{axis}[{i}]', c)
-            object.__setattr__(self, axis, tuple(float(c) for c in coefficients))
-        _check_range('path.duration', self.duration, 0.0, lo_open=True)
-        _check_choice('path.elbow', self.elbow, ELBOWS)
-        _check_range('path.singularity_margin', self.singularity_margin, 0.0, 1.0, hi_open=True)
+        _validate_fields(self, 'path')
 
 
 METHODS = ('link_fl', 'rotor_fl', 'joint_fl', 'feedforward')
@@ -106,36 +178,27 @@ INITIAL_STATES = ('design', 'rest')
 class ControllerSpec:
     """Which control law, its gains and rate, and what its model knows."""
 
-    method: str = 'link_fl'  # one of METHODS
-    poles: tuple = (-10.0,)  # closed-loop poles [1/s]; one value repeats for every pole
-    gains: tuple = ()  # explicit gains (k0..k3 or kp, kd); empty: computed from poles
-    rate_hz: float = 1000.0  # control rate [Hz]; the period must be a whole number of ns
-    initial_state: str = 'design'  # 'design': springs as the design model predicts; 'rest'
-    model_knows_payload: bool = True  # the controller's model carries the true payload
-    model_payload: float = 0.0  # payload in the controller's model when it does not [kg]
+    method: str = choice('control law', 'link_fl', METHODS)
+    poles: tuple = numbers('closed-loop poles, one value repeats for every pole [1/s]',
+                           (-10.0,))
+    gains: tuple = numbers('explicit gains k0..k3 (rotor_fl: kp, kd); empty: from poles', ())
+    rate_hz: float = number('control rate; the period must be a whole number of ns [Hz]',
+                            1000.0, 0.0, 1e6, lo_open=True)
+    initial_state: str = choice('design: springs as the design model predicts; rest: unloaded',
+                                'design', INITIAL_STATES)
+    model_knows_payload: bool = flag("the controller's model carries the true payload", True)
+    model_payload: float = number("payload in the controller's model when it does not know the "
+                                  'true one [kg]', 0.0, **NON_NEGATIVE)
 
     def __post_init__(self):
-        _check_choice('controller.method', self.method, METHODS)
-        object.__setattr__(self, 'poles', tuple(float(p) for p in self.poles))
-        object.__setattr__(self, 'gains', tuple(float(k) for k in self.gains))
-        for i, p in enumerate(self.poles):
-            _check_range(f'controller.poles[{i}]', p)
-        for i, k in enumerate(self.gains):
-            _check_range(f'controller.gains[{i}]', k)
+        _validate_fields(self, 'controller')
         if not self.poles and not self.gains:
             raise ConfigError('controller.poles and controller.gains are both empty')
-        _check_range('controller.rate_hz', self.rate_hz, 0.0, 1e6, lo_open=True)
         period_ns = 1e9 / self.rate_hz
         if abs(period_ns - round(period_ns)) > 1e-6:
             raise ConfigError(
                 f'controller.rate_hz = {self.rate_hz!r} gives a period of {period_ns!r} ns; '
                 'the control period must be a whole number of nanoseconds (e.g. 1000, 2000, 500)')
-        _check_choice('controller.initial_state', self.initial_state, INITIAL_STATES)
-        if not isinstance(self.model_knows_payload, bool):
-            raise ConfigError(
-                f'controller.model_knows_payload must be true or false, got '
-                f'{self.model_knows_payload!r}')
-        _check_range('controller.model_payload', self.model_payload, 0.0)
 
     @property
     def period_ns(self):
@@ -145,51 +208,43 @@ class ControllerSpec:
 
 @dataclass(frozen=True)
 class PlantSpec:
-    """How the plant integrates one control period."""
+    """How the plant integrates one control period, and when a trial counts as diverged."""
 
-    substeps: int = 1  # RK4 steps per control period [-]
-    runaway_angle: float = 100.0  # |angle| beyond which a trial counts as diverged [rad]
-    runaway_speed: float = 1000.0  # |angular speed| beyond which it counts as diverged [rad/s]
+    substeps: int = number('RK4 steps per control period [-]', 1, 1, 100000, integer=True)
+    runaway_angle: float = number('|angle| beyond which a trial counts as diverged [rad]',
+                                  100.0, **POSITIVE)
+    runaway_speed: float = number('|angular speed| beyond which a trial counts as diverged '
+                                  '[rad/s]', 1000.0, **POSITIVE)
 
     def __post_init__(self):
-        if isinstance(self.substeps, bool) or not isinstance(self.substeps, int):
-            raise ConfigError(f'plant.substeps must be an integer, got {self.substeps!r}')
-        _check_range('plant.substeps', self.substeps, 1, 100000)
-        _check_range('plant.runaway_angle', self.runaway_angle, 0.0, lo_open=True)
-        _check_range('plant.runaway_speed', self.runaway_speed, 0.0, lo_open=True)
+        _validate_fields(self, 'plant')
 
 
 @dataclass(frozen=True)
 class StudySpec:
     """The DLCC study: constraints and the payload search."""
 
-    name: str = 'paper'  # study name: recordings go to bags/<name>/
-    methods: tuple = METHODS  # controllers to study
-    r_p: float = 0.0079  # allowed tip deviation from the desired point, R_p [m]
-    tolerance: float = 0.005  # bisection tolerance on the payload [kg]
-    payload_step: float = 0.25  # payload increment of the increasing phase [kg]
-    max_payload: float = 20.0  # the search stops here if nothing failed [kg]
-    probe_steps: int = 2  # steps tried above the first failure to detect non-monotonicity
-    m_ref: float = 1.0  # reference mass of the coefficient method (eqs. 12–15) [kg]
+    name: str = text('study name; recordings go to bags/<name>/', 'paper')
+    methods: tuple = numbers('controllers to study', METHODS, choices=METHODS, min_length=1)
+    r_p: float = number('allowed tip deviation from the desired point R_p [m]', 0.0079,
+                        **POSITIVE)
+    tolerance: float = number('bisection tolerance on the payload [kg]', 0.005, **POSITIVE)
+    payload_step: float = number('payload increment before the first failure, at least the '
+                                 'tolerance [kg]', 0.25, **POSITIVE)
+    max_payload: float = number('the search stops here, at least payload_step [kg]', 20.0,
+                                **POSITIVE)
+    probe_steps: int = number('steps tried above the first failure to detect non-monotonic '
+                              'feasibility [-]', 2, 0, 100, integer=True)
+    m_ref: float = number('reference mass of the coefficient method, eqs. 12-15 [kg]', 1.0,
+                          **POSITIVE)
 
     def __post_init__(self):
-        if not isinstance(self.name, str) or not self.name.replace('_', '').replace(
-                '-', '').isalnum():
+        _validate_fields(self, 'study')
+        if not self.name or not self.name.replace('_', '').replace('-', '').isalnum():
             raise ConfigError(
                 f'study.name = {self.name!r} must be letters, digits, "-" or "_" (a folder name)')
-        object.__setattr__(self, 'methods', tuple(self.methods))
-        if not self.methods:
-            raise ConfigError('study.methods is empty')
-        for i, method in enumerate(self.methods):
-            _check_choice(f'study.methods[{i}]', method, METHODS)
-        _check_range('study.r_p', self.r_p, 0.0, lo_open=True)
-        _check_range('study.tolerance', self.tolerance, 0.0, lo_open=True)
-        _check_range('study.payload_step', self.payload_step, self.tolerance, lo_open=True)
-        _check_range('study.max_payload', self.max_payload, self.payload_step)
-        if isinstance(self.probe_steps, bool) or not isinstance(self.probe_steps, int):
-            raise ConfigError(f'study.probe_steps must be an integer, got {self.probe_steps!r}')
-        _check_range('study.probe_steps', self.probe_steps, 0, 100)
-        _check_range('study.m_ref', self.m_ref, 0.0, lo_open=True)
+        check_range('study.payload_step', self.payload_step, self.tolerance)
+        check_range('study.max_payload', self.max_payload, self.payload_step)
 
 
 @dataclass(frozen=True)
@@ -219,7 +274,9 @@ SECTIONS = {'robot': Robot, 'motor': Motor, 'path': PathSpec, 'controller': Cont
 REQUIRED_SECTIONS = ('robot', 'motor', 'path')
 
 
-def _build(section, cls, values):
+def build_section(section, values):
+    """The dataclass of `section` from a mapping of its fields; unknown or missing keys refused."""
+    cls = SECTIONS[section]
     if not isinstance(values, dict):
         raise ConfigError(f'{section} must be a mapping, got {values!r}')
     known = {f.name for f in fields(cls)}
@@ -228,14 +285,11 @@ def _build(section, cls, values):
         raise ConfigError(
             f'unknown key(s) {", ".join(f"{section}.{k}" for k in unknown)}; '
             f'known: {", ".join(sorted(known))}')
-    try:
-        return cls(**values)
-    except TypeError as error:
-        missing = sorted(
-            f.name for f in fields(cls)
-            if f.name not in values and f.default is MISSING and f.default_factory is MISSING)
-        raise ConfigError(
-            f'{section}: missing key(s) {", ".join(f"{section}.{k}" for k in missing)}') from error
+    missing = [f'{section}.{f.name}' for f in fields(cls)
+               if f.name not in values and f.default is MISSING and f.default_factory is MISSING]
+    if missing:
+        raise ConfigError(f'missing key(s) {", ".join(missing)}')
+    return cls(**values)
 
 
 def config_from_dict(data):
@@ -249,8 +303,7 @@ def config_from_dict(data):
     for section in REQUIRED_SECTIONS:
         if section not in data:
             raise ConfigError(f'the configuration has no {section} section')
-    return Config(**{name: _build(name, SECTIONS[name], data.get(name, {}))
-                     for name in SECTIONS})
+    return Config(**{name: build_section(name, data.get(name, {})) for name in SECTIONS})
 
 
 def load_config(path):
@@ -260,9 +313,9 @@ def load_config(path):
         document = yaml.safe_load(path.read_text())
     except yaml.YAMLError as error:
         raise ConfigError(f'{path}: not valid YAML: {error}') from error
-    if not isinstance(document, dict) or '/**' not in document:
+    if not isinstance(document, dict) or not isinstance(document.get('/**'), dict):
         raise ConfigError(f"{path}: expected a ROS 2 parameters file with a '/**' node section")
-    params = document['/**'].get('ros__parameters') if isinstance(document['/**'], dict) else None
+    params = document['/**'].get('ros__parameters')
     if params is None:
         raise ConfigError(f"{path}: '/**' has no ros__parameters")
     try:

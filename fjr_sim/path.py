@@ -1,4 +1,4 @@
-"""Desired tip path (polynomials per axis) and its joint-space reference up to the 4th derivative."""
+"""Desired tip path (polynomials per axis) and its joint reference up to the 4th derivative."""
 
 import math
 from typing import NamedTuple

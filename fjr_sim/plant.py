@@ -12,12 +12,15 @@ from fjr_sim.state import State
 
 
 class Plant:
-    """The arm carrying `payload` [kg], advanced one control period (`period_ns` [ns]) per step."""
+    """The arm carrying `payload` [kg], advanced one control period (`period_ns` [ns]) per step.
 
-    def __init__(self, config, payload, period_ns, x0):
-        self.model = ArmModel(config.robot, payload)
-        self.motor = config.motor
-        self.spec = config.plant
+    `robot`, `motor` and `spec` are the Robot, Motor and PlantSpec of fjr_sim.params.
+    """
+
+    def __init__(self, robot, motor, spec, payload, period_ns, x0):
+        self.model = ArmModel(robot, payload)
+        self.motor = motor
+        self.spec = spec
         self.period = period_ns / 1e9
         self.state = State(*x0)
         self.steps = 0
@@ -28,7 +31,7 @@ class Plant:
         return apply_band(self.motor, tau1, s.dth1), apply_band(self.motor, tau2, s.dth2)
 
     def step(self, tau1, tau2):
-        """Hold the commanded torques [N·m] (clipped to the band) over one period; return applied."""
+        """Hold commanded torques [N·m], clipped to the band, over one period; return applied."""
         applied = self.applied_torque(tau1, tau2)
         self.state = State._make(advance(self.model, self.state, *applied, self.period,
                                          self.spec.substeps))
@@ -48,3 +51,8 @@ class Plant:
             if abs(getattr(s, name)) > self.spec.runaway_speed:
                 return f'|{name}| > plant.runaway_speed = {self.spec.runaway_speed:g} rad/s'
         return ''
+
+
+def divergence_reason(t, detail):
+    """The verdict text of a trial that diverged at time t [s]."""
+    return f'diverged at t = {t:.6g} s: {detail}'
