@@ -27,7 +27,13 @@ def gains_from_poles(poles, order):
         poles = poles * order
     if len(poles) != order:
         raise GainError(f'controller.poles: {order} poles are needed (or one), got {len(poles)}')
+    unstable = [p for p in poles if not np.real(p) < 0.0]
+    if unstable:
+        raise GainError(f'controller.poles {poles} are unstable: {unstable} not in the open left '
+                        'half-plane (every pole needs a negative real part)')
     coefficients = np.poly(np.array(poles, dtype=complex))  # descending, leading 1
+    if not np.all(np.isfinite(coefficients)):
+        raise GainError(f'controller.poles {poles} give non-finite gains')
     if np.max(np.abs(coefficients.imag)) > 1e-9 * np.max(np.abs(coefficients)):
         raise GainError(f'controller.poles {poles} are not closed under conjugation')
     gains = tuple(float(c) for c in coefficients.real[::-1][:-1])
@@ -42,6 +48,8 @@ def error_roots(gains):
 
 def check_hurwitz(gains):
     """Raise GainError, with the computed roots, unless every root has a negative real part."""
+    if not all(np.isfinite(gains)):
+        raise GainError(f'controller.gains {tuple(gains)} are not all finite')
     roots = error_roots(gains)
     if not np.all(roots.real < 0.0):
         shown = ', '.join(

@@ -46,3 +46,18 @@ def rotor_reference(model, joint_reference):
     ddth = tuple(a + si / K for a, si in zip(r.ddq, dds))
     tau = tuple(Jr * a + si for a, si in zip(ddth, s))
     return RotorReference(th, dth, ddth, tau)
+
+
+class HoldAfterEnd:
+    """A joint reference that, past the path's end T, holds the final pose at rest."""
+
+    def __init__(self, reference, duration):
+        self.reference, self.duration = reference, duration
+        self.path = reference.path
+        end = reference(duration)
+        zero = (0.0, 0.0)
+        self._hold = end._replace(dq=zero, ddq=zero, d3q=zero, d4q=zero)
+
+    def __call__(self, t):
+        """Joint reference at t [s]: the path's up to T, then the end pose with no motion."""
+        return self.reference(t) if t <= self.duration else self._hold

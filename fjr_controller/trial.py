@@ -165,7 +165,7 @@ def evaluate_samples(setup, states, commands, reason=''):
     lo, hi = _band(config.motor, speed)
     tau = np.minimum(np.maximum(tau_cmd, lo), hi)
     limit = np.where(tau_cmd >= 0.0, hi, -lo)
-    with np.errstate(divide='ignore', invalid='ignore'):
+    with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
         joint_utilization = np.where(limit > 0.0, np.abs(tau_cmd) / limit, np.inf)
     joint_utilization[np.isnan(tau_cmd)] = np.nan
     r = config.robot
@@ -197,12 +197,34 @@ def write_csv(trial, path):
             writer.writerow([repr(float(v)) for v in row])
 
 
-def _floats(text, option):
+def floats(text):
+    """Argparse type of a comma-separated list of numbers, e.g. '-5,-10'."""
     try:
-        return tuple(float(v) for v in text.split(','))
+        values = tuple(float(v) for v in text.split(','))
     except ValueError:
         raise argparse.ArgumentTypeError(
-            f'{option} takes comma-separated numbers, got {text!r}') from None
+            f'expected comma-separated numbers, got {text!r}') from None
+    if not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f'expected finite numbers, got {text!r}')
+    return values
+
+
+NUMBER_LIST_OPTIONS = ('--poles', '--gains', '--sweep-poles')
+
+
+def attach_number_lists(argv):
+    """Turn `--poles -5,-10` into `--poles=-5,-10`, which argparse would take for an option."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    out = []
+    i = 0
+    while i < len(argv):
+        if argv[i] in NUMBER_LIST_OPTIONS and i + 1 < len(argv) and argv[i + 1].startswith('-'):
+            out.append(f'{argv[i]}={argv[i + 1]}')
+            i += 2
+        else:
+            out.append(argv[i])
+            i += 1
+    return out
 
 
 def apply_overrides(config, args):
@@ -211,9 +233,9 @@ def apply_overrides(config, args):
     if args.method is not None:
         changes['method'] = args.method
     if args.poles is not None:
-        changes['poles'] = _floats(args.poles, '--poles')
+        changes['poles'] = args.poles
     if args.gains is not None:
-        changes['gains'] = _floats(args.gains, '--gains')
+        changes['gains'] = args.gains
     if args.rate_hz is not None:
         changes['rate_hz'] = args.rate_hz
     if args.initial_state is not None:
@@ -227,8 +249,9 @@ def apply_overrides(config, args):
 def add_controller_options(parser):
     """The controller options shared by the trial and study commands."""
     parser.add_argument('--method', help='link_fl | rotor_fl | joint_fl | feedforward')
-    parser.add_argument('--poles', help='closed-loop poles [1/s], e.g. -10 or -5,-10,-15,-20')
-    parser.add_argument('--gains', help='explicit gains k0,k1,… (rotor_fl: kp,kd)')
+    parser.add_argument('--poles', type=floats,
+                        help='closed-loop poles [1/s], e.g. -10 or -5,-10,-15,-20')
+    parser.add_argument('--gains', type=floats, help='explicit gains k0,k1,… (rotor_fl: kp,kd)')
     parser.add_argument('--rate-hz', type=float, help='control rate [Hz]')
     parser.add_argument('--initial-state', help='design | rest')
     parser.add_argument('--model-payload', type=float,
@@ -244,7 +267,7 @@ def main(argv=None):
     parser.add_argument('--payload', type=float, required=True, help='true payload [kg]')
     parser.add_argument('--out', help='CSV of every control sample')
     add_controller_options(parser)
-    args = parser.parse_args(argv)
+    args = parser.parse_args(attach_number_lists(argv))
     try:
         config = apply_overrides(load_config(args.config), args)
         trial = run_trial(config, args.payload)

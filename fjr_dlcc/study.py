@@ -19,7 +19,13 @@ from pathlib import Path
 import sys
 
 from fjr_controller.gains import RELATIVE_DEGREE
-from fjr_controller.trial import add_controller_options, apply_overrides, run_trial
+from fjr_controller.trial import (
+    add_controller_options,
+    apply_overrides,
+    attach_number_lists,
+    floats,
+    run_trial,
+)
 from fjr_dlcc.coefficient import CoefficientError, load_coefficients
 from fjr_dlcc.constraints import evaluate
 from fjr_dlcc.search import search
@@ -144,7 +150,7 @@ def method_summary(result):
             'c_actuator': _finite_or_none(c.c_actuator),
             'c_accuracy': _finite_or_none(c.c_accuracy), 'extra_load_kg': _finite_or_none(
                 c.extra_load), 'm_ref_kg': c.m_ref, 'binding': c.binding, 'joint': c.joint,
-            'time_s': c.time_s,
+            'time_s': c.time_s, 'error': '',
             'relative_difference': (None if dlcc is None or s.dlcc == 0.0
                                     else (dlcc - s.dlcc) / s.dlcc),
         }
@@ -254,21 +260,16 @@ def main(argv=None):
     parser.add_argument('--config', required=True,
                         help='ROS 2 parameters YAML (config/paper.yaml)')
     parser.add_argument('--out', required=True, help='output folder')
-    parser.add_argument('--sweep-poles', help='comma-separated pole locations [1/s], e.g. -5,-10')
+    parser.add_argument('--sweep-poles', type=floats,
+                        help='comma-separated pole locations [1/s], e.g. -5,-10,-20,-40')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
     add_controller_options(parser)
-    args = parser.parse_args(argv)
+    args = parser.parse_args(attach_number_lists(argv))
     logging.basicConfig(level=logging.INFO, format='%(message)s')
     try:
         config = apply_overrides(load_config(args.config), args)
         if args.sweep_poles:
-            try:
-                poles = [float(p) for p in args.sweep_poles.split(',')]
-            except ValueError:
-                raise ConfigError(
-                    f'--sweep-poles takes comma-separated numbers, got {args.sweep_poles!r}'
-                ) from None
-            run_pole_sweep(config, poles, args.out, not args.no_progress)
+            run_pole_sweep(config, args.sweep_poles, args.out, not args.no_progress)
             print(f'pole sweep written to {args.out}/sweep.md')
             return 0
         summary = run_and_report(config, args.out, show_progress=not args.no_progress)

@@ -17,7 +17,7 @@ from fjr_sim.params import ConfigError
 class ArmModel:
     """Constant description of the arm carrying `payload` [kg] at the tip (mt = m_ee + payload)."""
 
-    __slots__ = ('robot', 'payload', 'mt', 'a', 'b', 'd', 'K', 'Jr')
+    __slots__ = ('Jr', 'K', 'a', 'b', 'd', 'mt', 'payload', 'robot')
 
     def __init__(self, robot, payload):
         if isinstance(payload, bool) or not isinstance(payload, (int, float)) or not (

@@ -1,6 +1,6 @@
 """DC motor torque–speed band (paper eq. 9): what torque a motor can give at a rotor speed.
 
-    u⁺ = tau_stall − (tau_stall / w_noload)·θ̇,   u⁻ = −tau_stall − (tau_stall / w_noload)·θ̇
+u⁺ = tau_stall − (tau_stall / w_noload)·θ̇,   u⁻ = −tau_stall − (tau_stall / w_noload)·θ̇
 """
 
 import math

@@ -296,7 +296,8 @@ def config_from_dict(data):
     """Build a Config from nested dicts (the `ros__parameters` block of the YAML file)."""
     if not isinstance(data, dict):
         raise ConfigError(f'the configuration must be a mapping, got {data!r}')
-    data = {k: v for k, v in data.items() if k != 'use_sim_time'}
+    # Top-level scalars (use_sim_time, a node's payload, …) are node settings, not sections.
+    data = {k: v for k, v in data.items() if isinstance(v, dict)}
     unknown = sorted(set(data) - set(SECTIONS))
     if unknown:
         raise ConfigError(f'unknown section(s) {", ".join(unknown)}; known: {", ".join(SECTIONS)}')
@@ -304,6 +305,19 @@ def config_from_dict(data):
         if section not in data:
             raise ConfigError(f'the configuration has no {section} section')
     return Config(**{name: build_section(name, data.get(name, {})) for name in SECTIONS})
+
+
+def default_config_path():
+    """config/paper.yaml: installed under share/fjr/config, else beside the source tree."""
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+        try:
+            return Path(get_package_share_directory('fjr')) / 'config' / 'paper.yaml'
+        except (PackageNotFoundError, OSError):
+            pass
+    except ImportError:
+        pass
+    return Path(__file__).resolve().parent.parent / 'config' / 'paper.yaml'
 
 
 def load_config(path):

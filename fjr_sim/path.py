@@ -4,7 +4,7 @@ import math
 from typing import NamedTuple
 
 from fjr_sim.clock import sample_count, sample_time
-from fjr_sim.kinematics import KinematicsError, inverse_jet
+from fjr_sim.kinematics import KinematicsError, inverse, inverse_jet
 
 ORDER = 4  # link_fl needs q⁗_d
 
@@ -75,9 +75,13 @@ class DesiredPath:
         for k in range(sample_count(self.spec.duration, period_ns) + 1):
             t = sample_time(k, period_ns)
             x, y = self.tip(t)
-            q2 = self.reference(t).q[1]
-            if abs(math.sin(q2)) < margin:
+            try:
+                q2 = inverse(self.l1, self.l2, x, y, self.elbow)[1]
+            except KinematicsError as error:
+                raise PathError(f'desired path at t = {t:.6g} s: {error}') from error
+            if abs(math.sin(q2)) <= margin:
                 raise PathError(
                     f'desired path at t = {t:.6g} s, point ({x:.6g}, {y:.6g}) m: |sin q2| = '
-                    f'{abs(math.sin(q2)):.4g} is below path.singularity_margin = {margin:g} '
+                    f'{abs(math.sin(q2)):.4g} is not above path.singularity_margin = {margin:g} '
                     '(too close to the elbow singularity)')
+            self.reference(t)

@@ -5,9 +5,9 @@ from pathlib import Path
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
-import pytest  # noqa: E402
+import pytest
 
-from fjr_sim.params import load_config  # noqa: E402
+from fjr_sim.params import load_config
 
 REPO = Path(__file__).resolve().parent.parent
 PAPER_YAML = REPO / 'config' / 'paper.yaml'

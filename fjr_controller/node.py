@@ -1,0 +1,146 @@
+"""The controller node (`ros2 run fjr controller`): joint states in, effort commands out.
+
+Subscribes `/joint_states` (joints looked up by name: a hardware driver may order them
+differently), answers each state with `[tau1, tau2]` [N·m] on `/effort_controller/commands`
+(std_msgs/Float64MultiArray, as ros2_control's forward_command_controller takes it) from the law
+of `controller.method`. Path time is the state's stamp minus the stamp of the first state after
+start or `~/reset`; past the path's end the law holds the final pose. Parameter changes take
+effect at `~/reset`.
+"""
+
+from dataclasses import replace
+import math
+import os
+
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
+
+from fjr_controller.laws import make_law
+from fjr_controller.reference import HoldAfterEnd
+from fjr_controller.trial import setup_trial
+from fjr_sim.node import (
+    COMMAND_TOPIC,
+    DISCOVERY_RANGE,
+    LARGEST,
+    RELIABLE,
+    config_sections_from_parameters,
+    declare_config_parameters,
+    load_defaults,
+    parameter_value,
+    run,
+)
+from fjr_sim.params import ConfigError
+from fjr_sim.path import PathError
+from fjr_sim.state import (
+    LINK_JOINTS,
+    ROTOR_JOINTS,
+    JointNameError,
+    joint_indices,
+    state_from_joints,
+)
+
+
+class ControllerNode(Node):
+    """One control law of the paper over ROS."""
+
+    SECTIONS = ('robot', 'path', 'controller')
+
+    def __init__(self):
+        super().__init__('controller')
+        self.get_logger().info(f'{DISCOVERY_RANGE}={os.environ.get(DISCOVERY_RANGE, "")}')
+        self._defaults = load_defaults(self)
+        declare_config_parameters(self, self.SECTIONS, self._defaults)
+        self.declare_parameter('payload', 0.0, ParameterDescriptor(
+            description="payload the arm carries [kg], used by the controller's model when "
+                        'controller.model_knows_payload, range [0, inf)',
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=LARGEST)]))
+        self.declare_parameter('joints', list(LINK_JOINTS), ParameterDescriptor(
+            description='link joint names on /joint_states (joint 1, joint 2)'))
+        self.declare_parameter('rotor_joints', list(ROTOR_JOINTS), ParameterDescriptor(
+            description='rotor joint names on /joint_states (joint 1, joint 2)'))
+        self.add_on_set_parameters_callback(self._check_parameters)
+        self._command_pub = self.create_publisher(Float64MultiArray, COMMAND_TOPIC, RELIABLE)
+        self.create_subscription(JointState, '/joint_states', self._on_state, RELIABLE)
+        self.create_service(Trigger, '~/reset', self._on_reset)
+        self._indices = {}
+        self._configure()
+        self.get_logger().info(f'controller ready: {self._method}, gains {list(self._gains)}')
+
+    def _check_parameters(self, parameters):
+        try:
+            self._build(parameters)
+        except (ConfigError, PathError, ValueError) as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
+
+    def _build(self, changes=()):
+        """Law, gains and joint names from the parameters with `changes` applied (validated)."""
+        pending = {p.name: p for p in changes}
+        sections = config_sections_from_parameters(self, self.SECTIONS, self._defaults, changes)
+        config = replace(self._defaults, **sections)
+        payload = float(parameter_value(self, 'payload', pending))
+        setup = setup_trial(config, payload)
+        names = tuple(parameter_value(self, 'joints', pending)), tuple(
+            parameter_value(self, 'rotor_joints', pending))
+        if any(len(n) != 2 for n in names):
+            raise ConfigError(f'joints and rotor_joints take 2 names each, got {names}')
+        law = make_law(config.controller.method, setup.law.model,
+                       HoldAfterEnd(setup.reference, config.path.duration), setup.gains)
+        return law, setup.gains, config.controller.method, names
+
+    def _configure(self):
+        self._law, self._gains, self._method, self._names = self._build()
+        self._indices.clear()
+        self._t0 = None
+
+    def _on_reset(self, request, response):
+        try:
+            self._configure()
+        except (ConfigError, PathError) as error:
+            response.success, response.message = False, str(error)
+            return response
+        response.success = True
+        response.message = f'{self._method}, gains {list(self._gains)}'
+        return response
+
+    def _on_state(self, msg):
+        key = tuple(msg.name)
+        indices = self._indices.get(key)
+        if indices is None:
+            try:
+                indices = self._indices[key] = joint_indices(key, *self._names)
+            except JointNameError as error:
+                self.get_logger().warning(str(error), throttle_duration_sec=1.0)
+                return
+        if len(msg.velocity) != len(msg.name) or len(msg.position) != len(msg.name):
+            self.get_logger().warning('joint state without position and velocity for every '
+                                      'joint', throttle_duration_sec=1.0)
+            return
+        ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if self._t0 is None:
+            self._t0 = ns
+        t = (ns - self._t0) / 1e9
+        x = state_from_joints(indices, msg.position, msg.velocity)
+        try:
+            tau1, tau2 = self._law.torque(t, x)
+        except (ArithmeticError, ValueError) as error:
+            self.get_logger().error(f'no command at t = {t:.6g} s: {error}',
+                                    throttle_duration_sec=1.0)
+            return
+        if not (math.isfinite(tau1) and math.isfinite(tau2)):
+            self.get_logger().error(f'the law gave non-finite torques ({tau1}, {tau2}) at t = '
+                                    f'{t:.6g} s: not sent', throttle_duration_sec=1.0)
+            return
+        self._command_pub.publish(Float64MultiArray(data=[tau1, tau2]))
+
+
+def main(args=None):
+    """`ros2 run fjr controller`."""
+    run(ControllerNode, args)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,683 @@
+"""The DLCC study report: report.md with its plots, and the pole-sweep report.
+
+`write_report(summary, results, out)` writes out/report.md and beside it, per method:
+
+    <method>_path.png         desired vs actual tip path at the DLCC and at the first failure
+                              (paper Figs. 4 and 6; deviation magnified by a stated factor) and
+                              the tip error against time with R_p
+    <method>_torque.png       commanded torques against the motor band u⁺/u⁻ at the recorded
+                              rotor speeds, at no load, at the DLCC and at the first failure
+                              (paper Fig. 5, eq. 9)
+    <method>_constraints.png  max tip error and max utilization of every trial against payload
+
+and dlcc_by_method.png (search, coefficient method and the paper's figures side by side).
+`write_sweep_report(sweep, out)` writes out/sweep.md and out/sweep_dlcc_vs_pole.png.
+Every number in the markdown comes from the summary; the plots come from the recorded trials.
+"""
+
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use('Agg')
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from fjr_sim.state import STATE_NAMES
+
+DPI = 100
+PASS_COLOR, FAIL_COLOR = 'tab:green', 'tab:red'
+DLCC_COLOR, FAILURE_COLOR = 'tab:blue', 'tab:red'
+METHOD_COLORS = {'link_fl': 'tab:blue', 'rotor_fl': 'tab:orange', 'joint_fl': 'tab:green',
+                 'feedforward': 'tab:red'}
+ROTOR_SPEEDS = [STATE_NAMES.index('dth1'), STATE_NAMES.index('dth2')]
+DASH = '—'
+
+
+# ---------------------------------------------------------------------------------------------
+# Markdown helpers
+
+
+def _table(headers, rows, align):
+    """A pipe table padded so that it also reads as a table in a terminal.
+
+    `align` is one letter per column: 'l' (text) or 'r' (numbers).
+    """
+    cells = [[str(c) for c in row] for row in rows]
+    widths = [max(len(h), *(len(r[i]) for r in cells)) if cells else len(h)
+              for i, h in enumerate(headers)]
+
+    def line(values):
+        padded = [v.ljust(w) if a == 'l' else v.rjust(w)
+                  for v, w, a in zip(values, widths, align)]
+        return '| ' + ' | '.join(padded) + ' |'
+
+    rule = '|' + '|'.join(('-' * (w + 1) + ':') if a == 'r' else ('-' * (w + 2))
+                          for w, a in zip(widths, align)) + '|'
+    return [line(headers), rule, *(line(r) for r in cells)]
+
+
+def _kg(value, digits=3):
+    return DASH if value is None else f'{value:.{digits}f}'
+
+
+def _percent(value):
+    return DASH if value is None else f'{100.0 * value:+.1f} %'
+
+
+def _number(value, fmt='.4g'):
+    return DASH if value is None else format(value, fmt)
+
+
+def _coef(value):
+    """A load coefficient: None (no bound) is ∞; large ones in scientific notation."""
+    if value is None:
+        return '∞'
+    return f'{value:.3e}' if abs(value) >= 1e4 else f'{value:.4f}'
+
+
+def _margin(search_entry):
+    """Margin left at the DLCC on the binding constraint, in its unit."""
+    margin = search_entry['margin']
+    if margin is None:
+        return DASH
+    if search_entry['binding'] == 'accuracy':
+        return f'{margin * 1e3:.4f} mm'
+    return f'{margin:.2e}'
+
+
+def _binding(entry):
+    """'actuator, joint 1, t = 5.000 s' or 'accuracy (tip), t = 4.498 s'."""
+    if entry.get('binding') is None:
+        return DASH
+    where = f"joint {entry['joint']}" if entry['binding'] == 'actuator' else 'tip'
+    return f"{entry['binding']}, {where}, t = {entry['time_s']:.3f} s"
+
+
+def _polynomial(coefficients, unit='m'):
+    terms = []
+    for power, c in enumerate(coefficients):
+        if c == 0.0 and len(coefficients) > 1:
+            continue
+        sign = '−' if c < 0 else '+'
+        body = f'{abs(c):g}' + ('' if power == 0 else '·t' if power == 1 else f'·t^{power}')
+        terms.append((sign, body))
+    if not terms:
+        return f'0 {unit}'
+    first_sign, first = terms[0]
+    text = ('−' if first_sign == '−' else '') + first
+    for sign, body in terms[1:]:
+        text += f' {sign} {body}'
+    return f'{text} [{unit}]'
+
+
+# ---------------------------------------------------------------------------------------------
+# Plots
+
+
+def _save(fig, path):
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+def _magnification(deviation, scale):
+    """A 1-2-5 factor (≥ 1) that makes the largest deviation [m] about 15 % of `scale` [m]."""
+    if not np.isfinite(deviation) or deviation <= 0.0:
+        return 1.0
+    wanted = 0.15 * scale / deviation
+    if wanted < 1.0:
+        return 1.0
+    decade = 10.0 ** math.floor(math.log10(wanted))
+    return max(f * decade for f in (1.0, 2.0, 5.0) if f * decade <= wanted)
+
+
+def _length_unit(value):
+    """(factor, unit) to show lengths of the order of `value` [m] with readable numbers."""
+    if not np.isfinite(value) or value >= 1e-4:
+        return 1e3, 'mm'
+    if value >= 1e-7:
+        return 1e6, 'µm'
+    return 1e9, 'nm'
+
+
+def _finite_max(values):
+    finite = np.asarray(values, dtype=float)
+    finite = finite[np.isfinite(finite)]
+    return float(np.max(finite)) if finite.size else math.nan
+
+
+def _verdict_text(record):
+    """'pass', 'fail: accuracy', 'fail: actuator' or 'diverged'."""
+    if record.passed:
+        return 'pass'
+    if record.verdict.diverged:
+        return 'diverged'
+    return f'fail: {record.verdict.binding.name}'
+
+
+def _trial_label(kind, record):
+    return f'{kind} {record.payload:.4f} kg ({_verdict_text(record)})'
+
+
+_SUPERSCRIPT = str.maketrans('-0123456789', '⁻⁰¹²³⁴⁵⁶⁷⁸⁹')
+
+
+def _factor_text(factor):
+    """'20' or '2·10⁶'."""
+    if factor < 1e4:
+        return f'{factor:g}'
+    exponent = math.floor(math.log10(factor))
+    mantissa = factor / 10.0 ** exponent
+    head = '' if round(mantissa, 6) == 1.0 else f'{mantissa:g}·'
+    return f'{head}10{str(exponent).translate(_SUPERSCRIPT)}'
+
+
+def plot_path(result, r_p, path):
+    """Paper Figs. 4/6: desired and actual tip path, and the tip error against time.
+
+    The deviation from the desired point is drawn magnified; returns the factor used.
+    """
+    s = result.search
+    shown = [(kind, rec, color, ls) for kind, rec, color, ls in (
+        ('DLCC', s.passing, DLCC_COLOR, '-'), ('first failure', s.failing, FAILURE_COLOR, '--'))
+        if rec is not None]
+    fig, (ax_path, ax_err) = plt.subplots(1, 2, figsize=(12.0, 4.8),
+                                          gridspec_kw={'width_ratios': [1.0, 1.25]})
+    tip_d = shown[0][1].trial.tip_d
+    scale = float(np.hypot(*np.ptp(tip_d, axis=0))) or 1.0
+    worst = max(_finite_max(rec.trial.tip_error) for _, rec, _, _ in shown)
+    gain = _magnification(worst, scale)
+    ax_path.plot(tip_d[:, 0], tip_d[:, 1], color='black', lw=3.0, alpha=0.3, label='desired')
+    for kind, rec, color, ls in shown:
+        tr = rec.trial
+        magnified = tr.tip_d + gain * (tr.tip - tr.tip_d)
+        ax_path.plot(magnified[:, 0], magnified[:, 1], color=color, lw=1.1, ls=ls,
+                     label=_trial_label(kind, rec))
+    ax_path.plot(*tip_d[0], 'o', color='black', ms=4)
+    ax_path.annotate('t = 0', tip_d[0], textcoords='offset points', xytext=(-8, 8), fontsize=8,
+                     ha='right')
+    ax_path.plot(*tip_d[-1], 's', color='black', ms=4)
+    ax_path.annotate(f't = {result.records[0].trial.t[-1]:g} s', tip_d[-1],
+                     textcoords='offset points', xytext=(6, 6), fontsize=8)
+    ax_path.set_aspect('equal', adjustable='datalim')
+    ax_path.set_xlabel('x [m]')
+    ax_path.set_ylabel('y [m]')
+    what = ('true scale' if gain == 1.0 else
+            f'drawn at desired + {_factor_text(gain)}·(actual − desired)')
+    ax_path.set_title(f'tip path, {what}', fontsize=10)
+    ax_path.legend(fontsize=8, loc='lower left')
+    ax_path.grid(alpha=0.3)
+
+    on_scale = worst >= 0.1 * r_p
+    unit_factor, unit = _length_unit(r_p if on_scale else worst)
+    for kind, rec, color, ls in shown:
+        tr = rec.trial
+        ax_err.plot(tr.t, tr.tip_error * unit_factor, color=color, lw=1.1, ls=ls,
+                    label=_trial_label(kind, rec))
+        acc = rec.verdict.accuracy
+        if np.isfinite(acc.worst):
+            ax_err.plot(acc.time_s, acc.worst * unit_factor, 'v', color=color, ms=6)
+    if on_scale:
+        ax_err.axhline(r_p * unit_factor, color='black', ls=':', lw=1.2,
+                       label=f'R_p = {r_p * 1e3:g} mm')
+    else:
+        ax_err.text(0.02, 0.96, f'R_p = {r_p * 1e3:g} mm is off scale '
+                    f'({r_p / worst:.2g}× the largest error shown)' if worst > 0 else
+                    f'R_p = {r_p * 1e3:g} mm', transform=ax_err.transAxes, fontsize=8, va='top')
+    ax_err.set_xlabel('t [s]')
+    ax_err.set_ylabel(f'tip error [{unit}]')
+    ax_err.set_ylim(bottom=0.0)
+    ax_err.set_title('distance of the tip from the desired point (▼ largest)', fontsize=10)
+    ax_err.legend(fontsize=8, loc='lower right')
+    ax_err.grid(alpha=0.3)
+    fig.suptitle(f'{result.method}: desired and actual tip path', fontsize=12)
+    fig.subplots_adjust(left=0.06, right=0.99, bottom=0.11, top=0.87, wspace=0.15)
+    _save(fig, path)
+    return gain
+
+
+def _band(motor, speed):
+    drop = motor['tau_stall'] / motor['w_noload'] * speed
+    return -motor['tau_stall'] - drop, motor['tau_stall'] - drop
+
+
+def plot_torque(result, motor, no_load, path):
+    """Paper Fig. 5: commanded torques against the band u⁻, u⁺ (eq. 9) at the rotor speeds."""
+    s = result.search
+    columns = [(k, rec) for k, rec in (('no load', no_load), ('DLCC', s.passing),
+                                       ('first failure', s.failing)) if rec is not None]
+    fig, axes = plt.subplots(2, len(columns), figsize=(max(10.0, 4.2 * len(columns)), 6.0),
+                             sharex=True, sharey='row', squeeze=False)
+    for col, (kind, rec) in enumerate(columns):
+        tr = rec.trial
+        lo, hi = _band(motor, tr.state[:, ROTOR_SPEEDS])
+        for joint in (0, 1):
+            ax = axes[joint, col]
+            ax.fill_between(tr.t, lo[:, joint], hi[:, joint], color='tab:blue', alpha=0.08, lw=0)
+            ax.plot(tr.t, hi[:, joint], color='tab:blue', lw=0.9, ls='--',
+                    label='band u⁺, u⁻ (eq. 9)')
+            ax.plot(tr.t, lo[:, joint], color='tab:blue', lw=0.9, ls='--')
+            ax.plot(tr.t, tr.tau_cmd[:, joint], color='black', lw=1.1, label='commanded τ')
+            clipped = np.abs(tr.tau[:, joint] - tr.tau_cmd[:, joint]) > 1e-12
+            if np.any(clipped):
+                ax.plot(tr.t, np.where(clipped, tr.tau[:, joint], np.nan), color=FAIL_COLOR,
+                        lw=1.6, label='applied, clipped to the band')
+            u = tr.joint_utilization[:, joint]
+            u = np.where(np.isnan(u), np.inf, u)
+            k = int(np.argmax(u))
+            over = u[k] > 1.0
+            ax.plot(tr.t[k], tr.tau_cmd[k, joint], 'o', ms=6, mfc='none', mew=1.5,
+                    color=FAIL_COLOR if over else PASS_COLOR)
+            shown = f'{u[k]:.4f}' if np.isfinite(u[k]) else '∞ (not finite)'
+            ax.text(0.5, 0.03, f'max utilization {shown} at t = {tr.t[k]:.3f} s',
+                    transform=ax.transAxes, ha='center', va='bottom', fontsize=8,
+                    color=FAIL_COLOR if over else 'black',
+                    bbox={'facecolor': 'white', 'alpha': 0.8, 'edgecolor': 'none', 'pad': 1.5})
+            ax.grid(alpha=0.3)
+            if col == 0:
+                ax.set_ylabel(f'joint {joint + 1} torque [N·m]')
+            if joint == 0:
+                ax.set_title(f'{kind}: {rec.payload:.4f} kg ({_verdict_text(rec)})', fontsize=10)
+            else:
+                ax.set_xlabel('t [s]')
+    for row in axes:
+        lo_y, hi_y = row[0].get_ylim()
+        row[0].set_ylim(lo_y - 0.12 * (hi_y - lo_y), hi_y)  # room for the utilization text
+    handles = {}
+    for ax in axes.flat:
+        for h, label in zip(*ax.get_legend_handles_labels()):
+            handles.setdefault(label, h)
+    labels = list(handles)
+    fig.legend([handles[x] for x in labels], labels, fontsize=8, loc='upper right', ncol=3,
+               bbox_to_anchor=(0.99, 0.925))
+    fig.suptitle(f'{result.method}: motor torques against the torque–speed band (eq. 9) at the '
+                 'recorded rotor speeds; ○ max utilization', fontsize=11, x=0.01, y=0.985,
+                 ha='left')
+    width = fig.get_figwidth()
+    fig.subplots_adjust(left=0.85 / width, right=1.0 - 0.15 / width, bottom=0.09, top=0.82,
+                        wspace=0.08, hspace=0.12)
+    return _save(fig, path)
+
+
+def _scatter_constraint(ax, payloads, values, holds, passed, limit, limit_label, log=False):
+    """One constraint's worst value per trial against its limit.
+
+    ○ trial passed, □ this constraint holds but the trial failed on the other one (or
+    diverged), × violated; off-scale values are drawn at the top (▲) with their value.
+    """
+    values = np.asarray(values, dtype=float)
+    finite = values[np.isfinite(values)]
+    if log:
+        positive = finite[finite > 0.0]
+        bottom = min(float(np.min(positive)) / 3.0, limit / 10.0) if positive.size else limit / 1e3
+        top = max(limit, float(np.max(finite)) if finite.size else limit) * 3.0
+    else:
+        bottom = 0.0
+        top = max(1.25 * limit, float(np.max(finite)) * 1.08 if finite.size else 0.0)
+        top = min(top, 3.0 * limit)
+    above = ~np.isfinite(values) | (values > top)
+    shown = np.where(above, top / 1.15 if log else top * 0.97, np.maximum(values, bottom))
+    kinds = ((passed, PASS_COLOR, 'o', 'trial passed'),
+             (holds & ~passed, 'tab:orange', 's', 'holds; trial failed on the other constraint'),
+             (~holds, FAIL_COLOR, 'x', 'violated'))
+    for sel, color, marker, label in kinds:
+        inside = sel & ~above
+        ax.plot(payloads[inside], shown[inside], marker, color=color, ms=6, mfc='none', mew=1.3,
+                ls='none', label=label)
+        if np.any(sel & above):
+            ax.plot(payloads[sel & above], shown[sel & above], '^', color=color, ms=7,
+                    ls='none')
+            for m, v, y in zip(payloads[sel & above], values[sel & above], shown[sel & above]):
+                ax.annotate('∞' if not np.isfinite(v) else f'{v:.3g}', (m, y), fontsize=7,
+                            textcoords='offset points', xytext=(5, -3))
+    ax.axhline(limit, color='black', ls='--', lw=1.0, label=limit_label)
+    if log:
+        ax.set_yscale('log')
+    ax.set_ylim(bottom, top)
+    ax.grid(alpha=0.3, which='both' if log else 'major')
+
+
+def plot_constraints(result, entry, r_p, path):
+    """Max tip error and max utilization of every trial of a method against payload."""
+    records = result.records
+    payloads = np.array([r.payload for r in records])
+    passed = np.array([r.passed for r in records])
+    errors = np.array([r.verdict.accuracy.worst for r in records]) * 1e3
+    utilization = np.array([r.verdict.actuator.worst for r in records])
+    accuracy_holds = np.array([r.verdict.accuracy.passed for r in records])
+    actuator_holds = np.array([r.verdict.actuator.passed for r in records])
+    fig, (ax_e, ax_u) = plt.subplots(1, 2, figsize=(12.0, 4.4), sharex=True)
+    finite = errors[np.isfinite(errors) & (errors > 0.0)]
+    log = bool(finite.size) and float(np.min(finite)) < r_p * 1e3 / 100.0
+    _scatter_constraint(ax_e, payloads, errors, accuracy_holds, passed, r_p * 1e3,
+                        f'R_p = {r_p * 1e3:g} mm', log=log)
+    _scatter_constraint(ax_u, payloads, utilization, actuator_holds, passed, 1.0,
+                        'utilization 1')
+    search_dlcc = entry['search']['dlcc_kg']
+    coefficient_dlcc = entry['coefficient']['dlcc_kg']
+    for ax in (ax_e, ax_u):
+        ax.axvline(search_dlcc, color=DLCC_COLOR, lw=1.0,
+                   label=f'search DLCC {search_dlcc:.3f} kg')
+        if coefficient_dlcc is not None and coefficient_dlcc <= 1.5 * payloads.max():
+            ax.axvline(coefficient_dlcc, color='tab:purple', lw=1.0, ls=':',
+                       label=f'coefficient DLCC {coefficient_dlcc:.3f} kg')
+        ax.set_xlabel('payload [kg]')
+    ax_e.set_ylabel('max tip error [mm]' + (' (log scale)' if log else ''))
+    ax_u.set_ylabel('max utilization [-]')
+    ax_e.set_title('accuracy constraint', fontsize=10)
+    ax_u.set_title('actuator constraint', fontsize=10)
+    handles = {}
+    for ax in (ax_e, ax_u):
+        for h, label in zip(*ax.get_legend_handles_labels()):
+            handles.setdefault(label, h)
+    fig.legend(list(handles.values()), list(handles), fontsize=8, loc='lower center', ncol=4)
+    fig.suptitle(f'{result.method}: every trial of the search and the coefficient method',
+                 fontsize=12)
+    fig.subplots_adjust(left=0.06, right=0.99, bottom=0.27, top=0.86, wspace=0.15)
+    return _save(fig, path)
+
+
+def plot_dlcc_by_method(summary, path):
+    """Grouped bars: search DLCC, coefficient DLCC and the paper's figure per method."""
+    methods = list(summary['controllers'])
+    series = [('search', 'tab:blue', [summary['controllers'][m]['search']['dlcc_kg']
+                                      for m in methods]),
+              ('coefficient (eqs. 12–15)', 'tab:purple',
+               [summary['controllers'][m]['coefficient']['dlcc_kg'] for m in methods]),
+              ('paper §6', 'tab:gray', [summary['controllers'][m]['paper_dlcc_kg']
+                                        for m in methods])]
+    fig, ax = plt.subplots(figsize=(8.0, 4.0))
+    x = np.arange(len(methods))
+    width = 0.27
+    for i, (label, color, values) in enumerate(series):
+        heights = [math.nan if v is None else v for v in values]
+        bars = ax.bar(x + (i - 1) * width, heights, width, label=label, color=color)
+        ax.bar_label(bars, labels=[DASH if v is None else f'{v:.2f}' for v in values],
+                     fontsize=7, padding=2)
+    ax.set_xticks(x, methods)
+    ax.set_ylabel('DLCC [kg]')
+    ax.set_title('dynamic load carrying capacity by method', fontsize=11)
+    ax.legend(fontsize=8)
+    ax.grid(axis='y', alpha=0.3)
+    ax.margins(y=0.15)
+    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.08, top=0.92)
+    return _save(fig, path)
+
+
+# ---------------------------------------------------------------------------------------------
+# report.md
+
+
+def _dlcc_table(summary):
+    headers = ['method', 'search [kg]', 'binding constraint', 'coefficient [kg]',
+               'coef. vs search', 'paper [kg]', 'search vs paper']
+    rows = []
+    for method, c in summary['controllers'].items():
+        s, k, paper = c['search'], c['coefficient'], c['paper_dlcc_kg']
+        rows.append([method, _kg(s['dlcc_kg']), _binding(s), _kg(k['dlcc_kg']),
+                     _percent(k.get('relative_difference')), _kg(paper, 2),
+                     DASH if paper is None else _percent((s['dlcc_kg'] - paper) / paper)])
+    return _table(headers, rows, 'lrlrrrr')
+
+
+def _search_table(summary):
+    headers = ['method', 'DLCC [kg]', 'first failure [kg]', 'binding', 'joint', 't [s]',
+               'margin at DLCC', 'trials']
+    rows = []
+    for method, c in summary['controllers'].items():
+        s = c['search']
+        rows.append([method, _kg(s['dlcc_kg'], 5), _kg(s['failing_payload_kg'], 5),
+                     s['binding'] or DASH, DASH if s['joint'] is None else
+                     ('tip' if s['joint'] == 0 else str(s['joint'])),
+                     _number(s['time_s'], '.3f'), _margin(s), str(len(s['trials']))])
+    return _table(headers, rows, 'lrrllrrr')
+
+
+def _coefficient_table(summary):
+    headers = ['method', 'c_a (eq. 12)', 'c_p (eq. 13)', 'c (eq. 14)', 'm_load = c·m_ref [kg]',
+               'DLCC = m_ref + m_load [kg]', 'binding']
+    rows = []
+    for method, c in summary['controllers'].items():
+        k = c['coefficient']
+        if k['dlcc_kg'] is None and k.get('error'):
+            rows.append([method, DASH, DASH, DASH, DASH, DASH, 'error (see notes)'])
+            continue
+        binding = k.get('binding')
+        where = (DASH if binding is None else
+                 f"{binding}, {'joint ' + str(k['joint']) if binding == 'actuator' else 'tip'}, "
+                 f"t = {k['time_s']:.3f} s")
+        rows.append([method, _coef(k.get('c_actuator')), _coef(k.get('c_accuracy')),
+                     _coef(k.get('c')), _kg(k.get('extra_load_kg'), 4), _kg(k['dlcc_kg'], 4),
+                     where])
+    return _table(headers, rows, 'lrrrrrl')
+
+
+def _notes(summary):
+    notes = []
+    for method, c in summary['controllers'].items():
+        s, k = c['search'], c['coefficient']
+        for note in s['notes']:
+            flag = '**not monotonic** — ' if note.startswith('non-monotonic') else ''
+            notes.append(f'`{method}` search: {flag}{note}.')
+        if k.get('error'):
+            notes.append(f"`{method}` coefficient method failed: {k['error']}.")
+            continue
+        if k['dlcc_kg'] is None:
+            notes.append(f'`{method}` coefficient method: no peak grows with the payload, so '
+                         'eqs. 12–15 give no bound (infinite DLCC).')
+            continue
+        if k.get('c_accuracy') is None:
+            notes.append(f'`{method}` coefficient method: the peak tip error does not grow '
+                         f"from 0 to {k['m_ref_kg']:g} kg, so eq. 13 imposes no bound "
+                         '(c_p infinite).')
+        if k.get('c') is not None and k['c'] < 0.0:
+            notes.append(f"`{method}` coefficient method: the reference trial at "
+                         f"{k['m_ref_kg']:g} kg already violates the {k['binding']} constraint, "
+                         f"so c = {k['c']:.4f} < 0 and eq. 15 extrapolates below m_ref.")
+        if s['binding'] is not None and k.get('binding') != s['binding']:
+            notes.append(f"`{method}`: the search is bound by {s['binding']} but the coefficient "
+                         f"method by {k.get('binding')}.")
+        rel = k.get('relative_difference')
+        if rel is not None and abs(rel) > 0.02:
+            notes.append(f'`{method}`: the coefficient method is {100.0 * rel:+.1f} % off the '
+                         'search: torque and deviation do not grow linearly with the payload '
+                         'between 0 and m_ref along this path.')
+    return notes
+
+
+def _config_section(summary):
+    cfg = summary['config']
+    r, m, p, ctl, st = (cfg['robot'], cfg['motor'], cfg['path'], cfg['controller'],
+                        cfg['study'])
+    lines = [
+        f"- robot: l1 = {r['l1']:g} m, l2 = {r['l2']:g} m, m1 = {r['m1']:g} kg, "
+        f"m2 = {r['m2']:g} kg, lc1 = {r['lc1']:g} m, lc2 = {r['lc2']:g} m, "
+        f"I1 = {r['I1']:.4g} kg·m², I2 = {r['I2']:.4g} kg·m², m_ee = {r['m_ee']:g} kg, "
+        f"Jr = {r['Jr']:g} kg·m², K = {r['K']:g} N·m/rad",
+        f"- motor (eq. 9): tau_stall = {m['tau_stall']:g} N·m, w_noload = {m['w_noload']:g} rad/s",
+        f"- path: x_d(t) = {_polynomial(p['x'])}, y_d(t) = {_polynomial(p['y'])}, "
+        f"T = {p['duration']:g} s, elbow {p['elbow']}",
+        f"- controller: {ctl['rate_hz']:g} Hz zero-order hold, initial state "
+        f"`{ctl['initial_state']}`, model payload "
+        + ('= true payload' if ctl['model_knows_payload'] else f"{ctl['model_payload']:g} kg"),
+    ]
+    for method, c in summary['controllers'].items():
+        poles = ', '.join(f'{x:g}' for x in c['poles'])
+        gains = ', '.join(f'{x:g}' for x in c['gains'])
+        lines.append(f'  - `{method}`: ' + (f'poles {poles} s⁻¹ → ' if poles else '')
+                     + (f'gains {gains}' if gains else 'no feedback gains'))
+    lines.append(
+        f"- study: R_p = {st['r_p'] * 1e3:g} mm, tolerance = {st['tolerance'] * 1e3:g} g, "
+        f"payload step = {st['payload_step']:g} kg, max payload = {st['max_payload']:g} kg, "
+        f"probe steps = {st['probe_steps']}, m_ref = {st['m_ref']:g} kg")
+    return lines
+
+
+def _trials_table(entry):
+    headers = ['#', 'payload [kg]', 'purpose', 'verdict', 'max utilization', 'joint',
+               'util. at t [s]', 'max tip error [mm]', 'error at t [s]']
+    rows = []
+    for tr in entry['search']['trials']:
+        verdict = 'pass' if tr['passed'] else f"FAIL {tr['binding']}"
+        if tr['diverged']:
+            verdict += ' (diverged)'
+        rows.append([str(tr['index']), f"{tr['payload_kg']:.5f}", tr['purpose'], verdict,
+                     _number(tr['max_utilization'], '.5f') if tr['max_utilization'] is not None
+                     else '∞', str(tr['utilization_joint']), f"{tr['utilization_time_s']:.3f}",
+                     _number(None if tr['max_tip_error_m'] is None
+                             else tr['max_tip_error_m'] * 1e3, '.4g'),
+                     f"{tr['tip_error_time_s']:.3f}"])
+    return _table(headers, rows, 'rrllrrrrr')
+
+
+def _image(title, name):
+    return f'![{title}]({name})'
+
+
+def write_report(summary, results, out):
+    """Write out/report.md and its PNGs for a study's summary and MethodStudy results.
+
+    Returns the path of report.md.
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    cfg = summary['config']
+    r_p = cfg['study']['r_p']
+    by_method = {r.method: r for r in results}
+    lines = [f"# DLCC study `{cfg['study']['name']}`", '',
+             f"fjr {summary['fjr_version']}. Dynamic load carrying capacity (DLCC) of the "
+             'two-link flexible-joint arm along the desired path, by search (trials with '
+             "increasing payload, then bisection) and by the paper's load-coefficient method "
+             f"(eqs. 12–15, from the 0 kg and m_ref = {cfg['study']['m_ref']:g} kg trials), "
+             "beside the paper's published figures (§6).", '']
+    plot_dlcc_by_method(summary, out / 'dlcc_by_method.png')
+    lines += ['## DLCC by method', '', *_dlcc_table(summary), '',
+              'Search: largest payload that passed, within the tolerance below the first '
+              'failure; the binding constraint is the one the first failure violates, where it '
+              'is tightest. Coefficient vs search: (coefficient − search) / search. Paper: the '
+              'figures published in §6, for a robot whose parameters it does not give '
+              '(config/paper.yaml is chosen to reproduce its case study, not tuned to match).',
+              '',
+              _image('DLCC by method', 'dlcc_by_method.png'), '',
+              '### Search', '', *_search_table(summary), '',
+              'Margin at DLCC: limit − worst value of the binding constraint on the trial at the '
+              'DLCC (utilization: 1 − max utilization).', '',
+              '### Coefficient method (eqs. 12–15)', '', *_coefficient_table(summary), '',
+              "Eq. 11 is read as the headroom on the side the torque acts; eq. 15's m_e is the "
+              'reference mass, so the capacity is m_ref + c·m_ref.', '']
+    notes = _notes(summary)
+    lines += ['## Notes', '', *([f'- {n}' for n in notes] or ['- none']), '']
+    lines += ['## Configuration', '', *_config_section(summary), '']
+    for method, entry in summary['controllers'].items():
+        lines += [f'## `{method}`', '']
+        result = by_method.get(method)
+        if result is None:
+            lines += ['No trials recorded for this method.', '']
+            continue
+        s = result.search
+        if s.passing is None and s.failing is None:
+            lines += ['No trial was run.', '']
+        else:
+            gain = plot_path(result, r_p, out / f'{method}_path.png')
+            no_load = result.record_at(0.0)
+            plot_torque(result, cfg['motor'], no_load, out / f'{method}_torque.png')
+            plot_constraints(result, entry, r_p, out / f'{method}_constraints.png')
+            at = ' and '.join(f'{kind} ({rec.payload:.4f} kg)' for kind, rec in (
+                ('at the DLCC', s.passing), ('at the first failure', s.failing))
+                if rec is not None)
+            scale = ('true scale' if gain == 1.0 else
+                     f'deviation from the desired point drawn ×{_factor_text(gain)}')
+            lines += [f'Tip path {at}, {scale} (paper Figs. 4 and 6):', '',
+                      _image(f'{method} tip path', f'{method}_path.png'), '',
+                      'Commanded torques against the motor band u⁻…u⁺ (eq. 9) at the recorded '
+                      'rotor speeds, at no load, at the DLCC and at the first failure '
+                      '(paper Fig. 5):', '',
+                      _image(f'{method} torques', f'{method}_torque.png'), '',
+                      'Worst tip error and utilization of every trial against payload:', '',
+                      _image(f'{method} constraints vs payload', f'{method}_constraints.png'), '']
+        lines += ['Trials, in evaluation order:', '', *_trials_table(entry), '']
+    path = out / 'report.md'
+    path.write_text('\n'.join(lines))
+    return path
+
+
+# ---------------------------------------------------------------------------------------------
+# Pole sweep
+
+
+METHOD_MARKERS = {'link_fl': ('o', 9), 'rotor_fl': ('D', 5), 'joint_fl': ('^', 7)}
+
+
+def plot_sweep(sweep, path):
+    """DLCC against pole location per method; feedforward (no poles) as a flat line."""
+    poles = list(sweep['poles'])
+    keys = [f'{p:g}' for p in poles]
+    methods = list(sweep['studies'][keys[0]]) if keys else []
+    fig, ax = plt.subplots(figsize=(8.0, 4.5))
+    for method in methods:
+        color = METHOD_COLORS.get(method)
+        search = [sweep['studies'][k][method]['search_dlcc_kg'] for k in keys]
+        coef = [sweep['studies'][k][method]['coefficient_dlcc_kg'] for k in keys]
+        coef = [math.nan if v is None else v for v in coef]
+        if method == 'feedforward':
+            ax.axhline(search[0], color=color, lw=1.2, label=f'{method} search (no poles): '
+                       f'{search[0]:.3f} kg')
+            continue
+        marker, size = METHOD_MARKERS.get(method, ('o', 6))
+        ax.plot(poles, search, '-', marker=marker, ms=size, color=color,
+                label=f'{method} search')
+        ax.plot(poles, coef, '--', marker=marker, ms=size, mfc='none', color=color, alpha=0.6,
+                label=f'{method} coefficient')
+    ax.set_xticks(poles, [f'{p:g}' for p in poles])
+    ax.set_xlabel('closed-loop pole [1/s] (every pole of the controller there)')
+    ax.set_ylabel('DLCC [kg]')
+    ax.set_title('DLCC against pole location: search (solid) and coefficient method (dashed)',
+                 fontsize=11)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc='best')
+    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.12, top=0.92)
+    return _save(fig, path)
+
+
+def write_sweep_report(sweep, out):
+    """Write out/sweep.md and out/sweep_dlcc_vs_pole.png; returns the path of sweep.md."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    keys = [f'{p:g}' for p in sweep['poles']]
+    methods = list(sweep['studies'][keys[0]]) if keys else []
+    plot_sweep(sweep, out / 'sweep_dlcc_vs_pole.png')
+    headers = ['pole [1/s]'] + [f'{m} [kg]' for m in methods] + ['report']
+    rows = []
+    for key in keys:
+        row = [key]
+        for m in methods:
+            e = sweep['studies'][key][m]
+            row.append(f"{_kg(e['search_dlcc_kg'])} ({e['binding'] or DASH}) / "
+                       f"{_kg(e['coefficient_dlcc_kg'])}")
+        row.append(f'[report](poles_{key}/report.md)')
+        rows.append(row)
+    lines = ['# DLCC against pole location', '',
+             'Each cell: search DLCC (binding constraint) / coefficient-method DLCC, in kg. '
+             'Every closed-loop pole of the feedback controllers is placed at the location '
+             'shown; the feedforward baseline has no feedback and does not depend on it.', '',
+             *_table(headers, rows, 'r' + 'r' * len(methods) + 'l'), '',
+             _image('DLCC against pole location', 'sweep_dlcc_vs_pole.png'), '']
+    notes = []
+    for key in keys:
+        for m in methods:
+            e = sweep['studies'][key][m]
+            if e['search_dlcc_kg'] == 0.0 and e['binding'] is not None:
+                notes.append(f'pole {key}: `{m}` carries no payload: it fails ({e["binding"]}) '
+                             'at no load or within the tolerance above it.')
+    if 'feedforward' in methods and len(
+            {sweep['studies'][k]['feedforward']['search_dlcc_kg'] for k in keys}) > 1:
+        notes.append('the feedforward DLCC differs between pole locations, which it should not '
+                     '(it has no poles).')
+    if notes:
+        lines += ['Notes:', '', *(f'- {n}' for n in notes), '']
+    path = out / 'sweep.md'
+    path.write_text('\n'.join(lines))
+    return path

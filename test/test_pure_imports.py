@@ -1,0 +1,74 @@
+"""The pure core does not load ROS (STYLE.md habit 1: only */node.py and entry points do).
+
+Reference: sys.modules of a fresh interpreter after importing every module of fjr_sim,
+fjr_controller and fjr_dlcc that pkgutil finds (so new modules are covered without editing this
+file), except those whose name contains 'node' or 'launch' (the ROS entry points).
+"""
+
+import json
+import os
+from pathlib import Path
+import subprocess
+import sys
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+PACKAGES = ('fjr_sim', 'fjr_controller', 'fjr_dlcc')
+ROS_MODULES = ('rclpy', 'rosidl_runtime_py', 'sensor_msgs', 'std_msgs', 'rosgraph_msgs',
+               'std_srvs', 'builtin_interfaces', 'rcl_interfaces', 'diagnostic_msgs',
+               'geometry_msgs')
+
+# Imports each module in turn and reports which ROS modules appeared after it (its culprits).
+PROBE = r"""
+import importlib, json, pkgutil, sys
+packages, ros = sys.argv[1].split(','), sys.argv[2].split(',')
+def loaded():
+    return sorted(m for m in sys.modules if m.split('.')[0] in ros)
+report = {'modules': [], 'culprits': {}}
+for package in packages:
+    pkg = importlib.import_module(package)
+    names = [package] + [m.name for m in pkgutil.walk_packages(pkg.__path__, package + '.')]
+    for name in names:
+        if 'node' in name or 'launch' in name:
+            continue
+        before = set(loaded())
+        importlib.import_module(name)
+        report['modules'].append(name)
+        new = sorted(set(loaded()) - before)
+        if new:
+            report['culprits'][name] = new
+report['loaded'] = loaded()
+print(json.dumps(report))
+"""
+
+
+@pytest.fixture(scope='module')
+def report():
+    """What a fresh interpreter loads when importing the pure modules."""
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONPATH=str(REPO))
+    result = subprocess.run(
+        [sys.executable, '-c', PROBE, ','.join(PACKAGES), ','.join(ROS_MODULES)],
+        cwd=REPO, env=env, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    return json.loads(result.stdout.strip().splitlines()[-1])
+
+
+def test_modules_are_discovered(report):
+    """The probe finds the core modules (it is not vacuous) and skips the node modules."""
+    modules = set(report['modules'])
+    for name in ('fjr_sim.dynamics', 'fjr_sim.integrate', 'fjr_sim.replay',
+                 'fjr_controller.laws', 'fjr_controller.trial'):
+        assert name in modules
+    assert not any('node' in m or 'launch' in m for m in modules)
+
+
+def test_pure_modules_do_not_import_rclpy(report):
+    """Importing every pure module leaves rclpy out of sys.modules."""
+    rclpy = {m: new for m, new in report['culprits'].items() if 'rclpy' in new}
+    assert 'rclpy' not in report['loaded'], f'rclpy loaded by: {rclpy}'
+
+
+def test_pure_modules_do_not_import_ros_messages(report):
+    """Nor any ROS message or interface package (STYLE.md habit 1: message types in nodes only)."""
+    assert not report['loaded'], f'loaded {report["loaded"]}, by: {report["culprits"]}'

@@ -1,0 +1,198 @@
+"""The replay CLI: round trip, unclipped torques, non-uniform times, bad files, a subprocess run.
+
+Reference: fjr_sim.integrate.advance of ArmModel stepped here row by row (bit-exact: the CSV
+carries floats in repr() precision), and the band-clipping Plant for the contrast.
+"""
+
+import csv
+from itertools import pairwise
+import math
+import os
+from pathlib import Path
+import subprocess
+import sys
+
+import pytest
+
+from fjr_sim.dynamics import ArmModel
+from fjr_sim.integrate import advance
+from fjr_sim.kinematics import forward
+from fjr_sim.motor import apply_band
+from fjr_sim.replay import OUT_COLUMNS, TorqueFileError, main, read_torques, replay
+
+REPO = Path(__file__).resolve().parent.parent
+CONFIG = REPO / 'config' / 'paper.yaml'
+PAYLOAD = 1.0
+X0 = (0.3, 1.2, 0.3, 1.2, 0.0, 0.0, 0.0, 0.0)
+INITIAL = ','.join(repr(v) for v in X0)
+
+
+def _write(path, rows, header='t,tau1,tau2'):
+    path.write_text(header + '\n' + ''.join(','.join(map(str, r)) + '\n' for r in rows))
+    return path
+
+
+def _read(path):
+    with open(path, newline='') as f:
+        reader = csv.reader(f)
+        return next(reader), [tuple(float(v) for v in row) for row in reader]
+
+
+def _args(tmp_path, torques, out='out.csv'):
+    return ['--config', str(CONFIG), '--payload', str(PAYLOAD), '--initial', INITIAL,
+            '--torques', str(torques), '--out', str(tmp_path / out)]
+
+
+# Non-uniform times [s], with intervals of 1, 0.5, 2.5 and 10 control periods (1 ms).
+TIMES = [0.0, 0.001, 0.0015, 0.004, 0.014, 0.015, 0.016]
+SUBSTEPS = [1, 1, 3, 10, 1, 1]  # ceil(dt / 1 ms), plant.substeps = 1
+
+
+def _profile(t):
+    """A torque profile [N·m]; joint 1 exceeds motor.tau_stall = 0.424 N·m."""
+    return 2.0 + math.sin(50.0 * t), -0.3 * math.cos(80.0 * t)
+
+
+def test_round_trip_equals_advance_step_by_step(tmp_path, paper_config):
+    """out.csv has the header, one row per input row, and the states of advance() row by row."""
+    rows = [(t, *_profile(t)) for t in TIMES]
+    assert main(_args(tmp_path, _write(tmp_path / 'in.csv', rows))) == 0
+    header, out = _read(tmp_path / 'out.csv')
+    assert tuple(header) == OUT_COLUMNS == (
+        't', 'q1', 'q2', 'th1', 'th2', 'dq1', 'dq2', 'dth1', 'dth2', 'tip_x', 'tip_y')
+    assert [r[0] for r in out] == TIMES
+    model = ArmModel(paper_config.robot, PAYLOAD)
+    x = X0
+    expected = [x]
+    parsed = read_torques(tmp_path / 'in.csv')
+    for ((t, tau1, tau2), (t_next, _, _)), n in zip(pairwise(parsed), SUBSTEPS, strict=True):
+        x = advance(model, x, tau1, tau2, t_next - t, n)
+        expected.append(x)
+    for row, x in zip(out, expected, strict=True):
+        assert row[1:9] == x  # bit-exact through repr()
+        assert row[9:] == forward(paper_config.robot.l1, paper_config.robot.l2, x[0], x[1])
+
+
+def test_long_interval_is_substepped(paper_config):
+    """A 10 ms interval takes 10 RK4 steps (step ≤ the 1 ms control period), not one."""
+    rows = [(0.0, 0.3, -0.2), (0.010, 0.0, 0.0)]
+    model = ArmModel(paper_config.robot, PAYLOAD)
+    x = replay(paper_config, PAYLOAD, X0, rows)[-1]
+    assert tuple(x) == advance(model, X0, 0.3, -0.2, 0.010, 10)
+    assert tuple(x) != advance(model, X0, 0.3, -0.2, 0.010, 1)
+
+
+def test_torques_are_not_clipped(tmp_path, paper_config):
+    """2 N·m (above tau_stall = 0.424 N·m) is applied as given, not clipped to the motor band.
+
+    Contrast: the same rows with each torque clipped by fjr_sim.motor.apply_band at the rotor
+    speed of the row, as the simulated plant does; joint 1 then gets ≤ 0.424 N·m instead of ~2.
+    """
+    rows = [(k * 0.001, *_profile(k * 0.001)) for k in range(201)]
+    states = replay(paper_config, PAYLOAD, X0, rows)
+    model = ArmModel(paper_config.robot, PAYLOAD)
+    x = clipped = X0
+    for (t, tau1, tau2), (t_next, _, _) in pairwise(rows):
+        x = advance(model, x, tau1, tau2, t_next - t, 1)
+        band = (apply_band(paper_config.motor, tau1, clipped[6]),
+                apply_band(paper_config.motor, tau2, clipped[7]))
+        assert band[0] < tau1  # the band would have clipped joint 1
+        clipped = advance(model, clipped, *band, t_next - t, 1)
+    assert tuple(states[-1]) == x
+    assert abs(states[-1].dth1 - clipped[6]) > 0.05  # 0.2 s of ~1.6 N·m more on Jr = 3
+
+
+def test_single_row_gives_the_initial_state(tmp_path):
+    """One row: the replay ends where it starts; out.csv holds the initial state at that t."""
+    assert main(_args(tmp_path, _write(tmp_path / 'in.csv', [(0.5, 1.0, 1.0)]))) == 0
+    _, out = _read(tmp_path / 'out.csv')
+    assert len(out) == 1 and out[0][:9] == (0.5, *X0)
+
+
+def test_extra_columns_and_blank_lines_are_tolerated(tmp_path):
+    """Columns besides t, tau1, tau2 are ignored (in any order); blank lines are skipped."""
+    path = tmp_path / 'in.csv'
+    path.write_text('tau2,note,t,tau1\n0.1,a,0.0,0.2\n\n0.1,b,0.002,0.2\n')
+    assert read_torques(path) == [(0.0, 0.2, 0.1), (0.002, 0.2, 0.1)]
+
+
+BAD_FILES = [
+    ('t,tau1\n0,1\n', 1, 'tau2'),  # missing column
+    ('', 1, 'empty'),
+    ('t,tau1,tau2\n', 2, 'no data'),
+    ('t,tau1,tau1,tau2\n0,1,1,1\n', 1, 'duplicated'),
+    ('t,tau1,tau2\n0,1,1\n0.002,1,1\n0.001,1,1\n', 4, 'does not increase'),  # non-monotonic
+    ('t,tau1,tau2\n0,1,1\n0,1,1\n', 3, 'does not increase'),  # repeated time
+    ('t,tau1,tau2\n0,1,1\n0.001,nan,1\n', 3, 'not finite'),
+    ('t,tau1,tau2\n0,1,1\n0.001,1,inf\n', 3, 'not finite'),
+    ('t,tau1,tau2\n0,1,1\n0.001,1,x\n', 3, 'not a number'),
+    ('t,tau1,tau2\n0,1,1\n0.001,1\n', 3, 'field'),  # too few fields
+    ('t,tau1,tau2\n0,1,1\n0.001,1,1,1\n', 3, 'field'),  # too many fields
+    ('t,tau1,tau2\n0,1,1\n\n0.001,1,1,1\n', 4, 'field'),  # line numbers count blank lines
+]
+
+
+@pytest.mark.parametrize(('text', 'line', 'what'), BAD_FILES)
+def test_bad_file_exits_2_naming_the_line(tmp_path, capsys, text, line, what):
+    """Each kind of bad file: exit code 2, one error on stderr naming the line, no traceback."""
+    path = tmp_path / 'in.csv'
+    path.write_text(text)
+    with pytest.raises(TorqueFileError) as error:
+        read_torques(path)
+    assert error.value.line == line
+    assert main(_args(tmp_path, path)) == 2
+    err = capsys.readouterr().err
+    assert f'line {line}:' in err and what in err and 'Traceback' not in err, err
+    assert not (tmp_path / 'out.csv').exists()
+
+
+def test_bad_initial_state_and_config_exit_2(tmp_path, capsys):
+    """A wrong-length --initial (argparse) and a missing config file also exit with code 2."""
+    torques = _write(tmp_path / 'in.csv', [(0.0, 0.0, 0.0), (0.001, 0.0, 0.0)])
+    args = _args(tmp_path, torques)
+    args[args.index('--initial') + 1] = '0,0,0'
+    with pytest.raises(SystemExit) as exit_info:
+        main(args)
+    assert exit_info.value.code == 2
+    assert '--initial' in capsys.readouterr().err
+    args = _args(tmp_path, torques)
+    args[args.index('--config') + 1] = str(tmp_path / 'missing.yaml')
+    assert main(args) == 2
+    assert 'missing.yaml' in capsys.readouterr().err
+
+
+def test_subprocess_readme_command(tmp_path):
+    """`python -m fjr_sim.replay --config config/paper.yaml …` from the repo root: same output."""
+    rows = [(t, *_profile(t)) for t in TIMES]
+    torques = _write(tmp_path / 'in.csv', rows)
+    assert main(_args(tmp_path, torques, 'in_process.csv')) == 0
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    result = subprocess.run(
+        [sys.executable, '-m', 'fjr_sim.replay', '--config', 'config/paper.yaml',
+         '--payload', '1.0', '--initial', INITIAL, '--torques', str(torques),
+         '--out', str(tmp_path / 'out.csv')],
+        cwd=REPO, env=env, capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    assert (tmp_path / 'out.csv').read_text() == (tmp_path / 'in_process.csv').read_text()
+    bad = tmp_path / 'bad.csv'
+    bad.write_text('t,tau1,tau2\n0,1,1\n0,1,1\n')
+    result = subprocess.run(
+        [sys.executable, '-m', 'fjr_sim.replay', '--config', 'config/paper.yaml',
+         '--payload', '1.0', '--initial', INITIAL, '--torques', str(bad),
+         '--out', str(tmp_path / 'bad_out.csv')],
+        cwd=REPO, env=env, capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2
+    assert 'line 3' in result.stderr and 'Traceback' not in result.stderr
+
+
+def test_runaway_state_and_bad_payload_exit_2(tmp_path, capsys):
+    """A state that overflows, and a negative payload: exit code 2, no traceback."""
+    for tau in (1e308, 1e200, 1e20):
+        torques = _write(tmp_path / 'in.csv', [(0.0, tau, -tau), (1.0, 0.0, 0.0)])
+        assert main(_args(tmp_path, torques)) == 2
+        err = capsys.readouterr().err
+        assert 'no longer finite at t = 1.0 s' in err and 'Traceback' not in err, err
+    args = _args(tmp_path, _write(tmp_path / 'ok.csv', [(0.0, 0.0, 0.0), (0.001, 0.0, 0.0)]))
+    args[args.index('--payload') + 1] = '-1'
+    assert main(args) == 2
+    assert 'payload' in capsys.readouterr().err
