@@ -33,6 +33,7 @@ from std_srvs.srv import Trigger
 import yaml
 
 from fjr_controller.trial import evaluate_samples, setup_trial
+from fjr_dlcc.decode import decode_float64_multi_array, decode_joint_state
 from fjr_dlcc.recorder import (
     ERROR,
     OK,
@@ -235,15 +236,13 @@ class SupervisorNode(Node):
             self._wait_for_messages(capture, steps + 1, steps + 1 if finished else steps)
         finally:
             self._capture = None
-        states_raw = capture.states[:steps + 1]
         indices = None
         states = []
-        for raw in states_raw:
-            msg = deserialize_message(raw, JointState)
-            indices = indices or joint_indices(msg.name)
-            states.append(state_from_joints(indices, msg.position, msg.velocity))
-        commands = [tuple(deserialize_message(raw, Float64MultiArray).data)
-                    for raw in capture.commands[:len(states)]]
+        for raw in capture.states[:steps + 1]:
+            _, names, position, velocity, _ = decode_joint_state(raw)
+            indices = indices or joint_indices(names)
+            states.append(state_from_joints(indices, position, velocity))
+        commands = [decode_float64_multi_array(raw) for raw in capture.commands[:len(states)]]
         reason = '' if finished else (status.message if status else 'the plant did not report')
         commands += [(math.nan, math.nan)] * (len(states) - len(commands))
         trial = evaluate_samples(setup, states, commands, reason)
@@ -256,9 +255,9 @@ class SupervisorNode(Node):
             if len(capture.states) >= states and len(capture.commands) >= commands:
                 return
             time.sleep(0.001)
-        self.get_logger().warning(
-            f'trial ended with {len(capture.states)}/{states} states and '
-            f'{len(capture.commands)}/{commands} commands captured')
+        raise TrialError(
+            f'the recording is incomplete: {len(capture.states)}/{states} states and '
+            f'{len(capture.commands)}/{commands} commands arrived')
 
     # Recording -----------------------------------------------------------------------------
 

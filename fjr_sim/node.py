@@ -52,7 +52,8 @@ from fjr_sim.state import JOINT_NAMES, State
 
 DISCOVERY_RANGE = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
 COMMAND_TOPIC = '/effort_controller/commands'
-RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+# Deep enough for a whole trial: a recorder that falls behind catches up instead of losing data.
+RELIABLE = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
 LARGEST = sys.float_info.max
 
 _PARAMETER_TYPES = {
@@ -166,6 +167,10 @@ class PlantNode(Node):
         super().__init__('plant')
         self.get_logger().info(
             f'{DISCOVERY_RANGE}={os.environ.get(DISCOVERY_RANGE, "")}')
+        if self.get_parameter('use_sim_time').value:
+            # The plant is the clock: following its own /clock would only add a callback per step.
+            self.set_parameters([Parameter('use_sim_time', value=False)])
+            self.get_logger().info('use_sim_time ignored: the plant publishes /clock')
         self._defaults = load_defaults(self)
         declare_config_parameters(self, self.SECTIONS, self._defaults)
         self.declare_parameter('payload', 0.0, ParameterDescriptor(
@@ -326,14 +331,14 @@ class PlantNode(Node):
     def _publish_state(self):
         s = self._plant.state
         stamp = stamp_of(self._plant.steps * self._period_ns)
-        self._clock_pub.publish(ClockMsg(clock=stamp))
         m = self._message
         m.header.stamp = stamp
         m.position = [s.q1, s.q2, s.th1, s.th2]
         m.velocity = [s.dq1, s.dq2, s.dth1, s.dth2]
         K = self._plant.model.K
         m.effort = [K * (s.th1 - s.q1), K * (s.th2 - s.q2), *self._applied]
-        self._state_pub.publish(m)
+        self._state_pub.publish(m)  # first: the controller answers it while /clock goes out
+        self._clock_pub.publish(ClockMsg(clock=stamp))
 
     def _finish(self, message, level):
         self._running = False
