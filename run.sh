@@ -51,7 +51,11 @@ case "$job" in
     # Build the package the way a ROS 2 workspace does, so `ros2 run fjr ...` resolution works.
     colcon --log-base log build --base-paths . --build-base build --install-base install \
       --symlink-install --event-handlers console_direct- >/dev/null
-    export AMENT_PREFIX_PATH="$top/install/fjr:$venv${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
+    set +u
+    # shellcheck disable=SC1091
+    source install/setup.bash  # AMENT_PREFIX_PATH and PYTHONPATH of the built package
+    set -u
+    export AMENT_PREFIX_PATH="$AMENT_PREFIX_PATH:$venv"  # the ROS wheels' own ament index
     exec python -m fjr_dlcc.launch_study "$@"
     ;;
   test)
