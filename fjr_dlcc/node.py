@@ -22,6 +22,7 @@ from diagnostic_msgs.msg import DiagnosticStatus as StatusMsg
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.srv import SetParametersAtomically
 import rclpy
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -334,7 +335,13 @@ def main(args=None):
     """`ros2 run fjr dlcc`: run the study over the plant and controller nodes, then exit."""
     ensure_localhost_discovery()
     rclpy.init(args=args)
-    node = SupervisorNode()
+    try:
+        node = SupervisorNode()
+    except (ConfigError, PathError, InvalidParameterTypeException,
+            InvalidParameterValueException) as error:
+        rclpy.logging.get_logger('dlcc').fatal(f'bad configuration: {error}')
+        rclpy.try_shutdown()
+        sys.exit(2)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     spinner = threading.Thread(target=executor.spin, name='dlcc-executor')

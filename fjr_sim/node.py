@@ -27,7 +27,11 @@ from rcl_interfaces.msg import (
 )
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import ParameterUninitializedException
+from rclpy.exceptions import (
+    InvalidParameterTypeException,
+    InvalidParameterValueException,
+    ParameterUninitializedException,
+)
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -147,15 +151,22 @@ def run(node_class, args=None):
     ensure_localhost_discovery()
     rclpy.init(args=args)
     node = None
+    code = 0
     try:
         node = node_class()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except (ConfigError, PathError, InvalidParameterTypeException,
+            InvalidParameterValueException) as error:
+        rclpy.logging.get_logger(node_class.__name__).fatal(f'bad configuration: {error}')
+        code = 2
     finally:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+    if code:
+        sys.exit(code)
 
 
 class PlantNode(Node):
