@@ -92,9 +92,11 @@ def main(argv=None):
     try:
         processes.append(start('plant', common, env))
         processes.append(start('controller', common, env))
-        supervisor = start('dlcc', [*common, '-p', f'out:={args.out}', '-p',
-                                    f'bags:={args.bags}', '-p',
-                                    f'progress:={str(not args.no_progress).lower()}'], env)
+        options = ['-p', f'bags:={args.bags}', '-p',
+                   f'progress:={str(not args.no_progress).lower()}']
+        if args.out:
+            options += ['-p', f'out:={args.out}']
+        supervisor = start('dlcc', [*common, *options], env)
         processes.append(supervisor)
         code = supervisor.wait()
     except KeyboardInterrupt:

@@ -8,6 +8,7 @@ full default study over ROS is compared with the in-process one in test_ros_stud
 
 import os
 from pathlib import Path
+import shutil
 import subprocess
 
 from conftest import PAPER_YAML, REPO
@@ -25,19 +26,30 @@ def reduced_config(path):
 
 
 def test_run_sh_study_writes_report_and_recordings(tmp_path, ros_domain_id):
-    """Exit 0; summary.json, report.md, PNGs and one rosbag2 folder per trial; no node left."""
+    """Exit 0; results/<study>/ and bags/<study>/ as the README says; no node left behind.
+
+    Run without --out and --bags, as the README runs it; the study's folders are removed after.
+    """
     config = reduced_config(tmp_path / 'study.yaml')
-    out, bags = tmp_path / 'out', tmp_path / 'bags'
+    out, bags = REPO / 'results' / 'main_job', REPO / 'bags'
+    try:
+        check_main_job(config, out, bags, ros_domain_id)
+    finally:
+        shutil.rmtree(out, ignore_errors=True)
+        shutil.rmtree(bags / 'main_job', ignore_errors=True)
+
+
+def check_main_job(config, out, bags, ros_domain_id):
+    """Run `bash run.sh study --config <config>` and check what it leaves."""
     env = {k: v for k, v in os.environ.items() if k != 'ROS_AUTOMATIC_DISCOVERY_RANGE'}
     env['ROS_DOMAIN_ID'] = str(ros_domain_id)
     result = subprocess.run(
-        ['bash', str(REPO / 'run.sh'), 'study', '--config', str(config), '--out', str(out),
-         '--bags', str(bags), '--no-progress'],
+        ['bash', str(REPO / 'run.sh'), 'study', '--config', str(config), '--no-progress'],
         cwd=REPO, env=env, capture_output=True, text=True, timeout=600, check=False)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     assert 'ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST' in result.stdout  # run.sh set it
-    assert f'recordings: {bags}/main_job/' in result.stdout
-    assert f'report: {out / "report.md"}' in result.stdout
+    assert 'recordings: bags/main_job/' in result.stdout
+    assert 'report: results/main_job/report.md' in result.stdout
     assert (out / 'summary.json').is_file()
     assert 'feedforward' in (out / 'report.md').read_text()
     assert list(out.glob('*.png'))
