@@ -61,6 +61,16 @@ def decode_joint_state(data):
         raise DecodeError(f'not a sensor_msgs/msg/JointState: {error}') from error
 
 
+def decode_clock(data):
+    """rosgraph_msgs/msg/Clock → its time [ns]."""
+    try:
+        _Reader(data)
+        sec, nanosec = _TIME.unpack_from(data, _HEADER_SIZE)
+    except struct.error as error:
+        raise DecodeError(f'not a rosgraph_msgs/msg/Clock: {error}') from error
+    return sec * 1_000_000_000 + nanosec
+
+
 def decode_float64_multi_array(data):
     """std_msgs/msg/Float64MultiArray → its data (the layout is skipped)."""
     try:

@@ -3,10 +3,16 @@
 import numpy as np
 import pytest
 from rclpy.serialization import serialize_message
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from fjr_dlcc.decode import DecodeError, decode_float64_multi_array, decode_joint_state
+from fjr_dlcc.decode import (
+    DecodeError,
+    decode_clock,
+    decode_float64_multi_array,
+    decode_joint_state,
+)
 from fjr_dlcc.recorder import encode_float64_multi_array, encode_joint_state
 
 
@@ -53,3 +59,13 @@ def test_garbage_is_refused():
         decode_joint_state(raw[:10])
     with pytest.raises(DecodeError):
         decode_float64_multi_array(b'\x01\x00\x00\x00' + raw[4:])
+
+
+def test_clock_round_trip():
+    """The clock's time in ns, from rclpy's serialization (seeded random stamps)."""
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = int(rng.integers(0, 2**31 - 1)), int(
+            rng.integers(0, 10**9))
+        assert decode_clock(serialize_message(msg)) == msg.clock.sec * 10**9 + msg.clock.nanosec
