@@ -34,7 +34,7 @@ from std_srvs.srv import Trigger
 import yaml
 
 from fjr_controller.trial import evaluate_samples, setup_trial
-from fjr_dlcc.decode import decode_float64_multi_array, decode_joint_state
+from fjr_dlcc.decode import decode_clock, decode_float64_multi_array, decode_joint_state
 from fjr_dlcc.recorder import (
     ERROR,
     OK,
@@ -294,8 +294,8 @@ class SupervisorNode(Node):
                 bag.add_topic(topic, kind)
             for k, raw in enumerate(capture.states):
                 bag.write('/joint_states', raw, k * period)
-            for k, raw in enumerate(capture.clock):
-                bag.write('/clock', raw, k * period)
+            for raw in capture.clock:
+                bag.write('/clock', raw, decode_clock(raw))
             for k, raw in enumerate(capture.commands):
                 bag.write(COMMAND_TOPIC, raw, k * period)
             for k in range(len(trial.t)):
