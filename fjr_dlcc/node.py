@@ -40,6 +40,7 @@ from fjr_dlcc.recorder import (
     OK,
     BagWriter,
     DiagnosticStatus,
+    QosProfile,
     encode_diagnostic_array,
     encode_point_stamped,
 )
@@ -59,6 +60,7 @@ from fjr_sim.path import PathError
 from fjr_sim.state import joint_indices, state_from_joints
 
 PLANT_SECTIONS = ('robot', 'motor', 'path', 'controller', 'plant')
+QOS = QosProfile(depth=RELIABLE.depth)  # as the nodes offer them: reliable, volatile
 CONTROLLER_SECTIONS = ('robot', 'path', 'controller')
 TOPICS = {
     '/joint_states': 'sensor_msgs/msg/JointState',
@@ -243,11 +245,14 @@ class SupervisorNode(Node):
             _, names, position, velocity, _ = decode_joint_state(raw)
             indices = indices or joint_indices(names)
             states.append(state_from_joints(indices, position, velocity))
-        commands = [decode_float64_multi_array(raw) for raw in capture.commands[:len(states)]]
+        # A trial that ended early has no command at its last state (as in the pure loop), even
+        # if the controller's answer to it arrived: the plant never applied it.
+        answered = len(states) if finished else max(len(states) - 1, 0)
+        commands = [decode_float64_multi_array(raw) for raw in capture.commands[:answered]]
         reason = '' if finished else (status.message if status else 'the plant did not report')
         commands += [(math.nan, math.nan)] * (len(states) - len(commands))
         trial = evaluate_samples(setup, states, commands, reason)
-        self._last = (setup, capture, trial)
+        self._last = (setup, capture, trial, answered)
         return trial
 
     def _wait_for_messages(self, capture, states, commands, timeout=5.0):
@@ -264,7 +269,7 @@ class SupervisorNode(Node):
 
     def record(self, record):
         """Write the last trial's rosbag2 recording, its verdict and reproduction metadata."""
-        setup, capture, trial = self._last
+        setup, capture, trial, answered = self._last
         config = setup.config
         bags = Path(self.get_parameter('bags').value) / config.study.name
         name = f'{trial.method}_{record.index:03d}_{record.payload:.6f}kg'
@@ -291,12 +296,12 @@ class SupervisorNode(Node):
         end_ns = (len(trial.t) - 1) * period
         with BagWriter(bags / name, custom) as bag:
             for topic, kind in TOPICS.items():
-                bag.add_topic(topic, kind)
+                bag.add_topic(topic, kind, QOS)
             for k, raw in enumerate(capture.states):
                 bag.write('/joint_states', raw, k * period)
             for raw in capture.clock:
                 bag.write('/clock', raw, decode_clock(raw))
-            for k, raw in enumerate(capture.commands):
+            for k, raw in enumerate(capture.commands[:answered]):  # those the plant applied
                 bag.write(COMMAND_TOPIC, raw, k * period)
             for k in range(len(trial.t)):
                 ns = k * period

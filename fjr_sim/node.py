@@ -287,6 +287,9 @@ class PlantNode(Node):
             self._step_timer = self.create_timer(self._period_ns / 1e9, self._on_tick,
                                             clock=self._steady)
         self._publish_state()
+        detail = self._plant.runaway()
+        if detail:
+            self._finish(divergence_reason(0.0, detail), DiagnosticStatus.ERROR)
         return response
 
     def _on_stop(self, request, response):

@@ -6,6 +6,7 @@ from pathlib import Path
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
 import pytest
+from ros_fixtures import ros_domain_id, ros_env, ros_nodes, ros_probe, ros_workspace  # noqa: F401
 
 from fjr_sim.params import load_config
 

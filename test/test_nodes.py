@@ -1,0 +1,411 @@
+"""The plant, controller and supervisor executables over ROS 2: wiring, refusals, parity.
+
+Every test starts the executables colcon installed (resolved through the ament index, as
+`ros2 run fjr <exe>` does) with config/paper.yaml and use_sim_time, in a ROS domain of its own
+test run, and stops them at its end (fixture `ros_nodes`). A test-side node (`ros_probe`) talks
+to them. References: the pure lockstep loop fjr_controller.trial.simulate, the pure law
+`setup_trial(config, payload).law.torque`, and fjr_sim.plant.Plant, compared bit for bit
+(same functions, same integer-nanosecond sample times).
+"""
+
+from dataclasses import replace
+import fcntl
+import math
+import signal
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+import numpy as np
+import pytest
+from ros_fixtures import DISCOVERY_RANGE, LOCALHOST, claim_domain, report, stamp_ns
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from fjr_controller.trial import setup_trial, simulate
+from fjr_sim.node import COMMAND_TOPIC, ensure_localhost_discovery
+from fjr_sim.plant import Plant
+from fjr_sim.state import JOINT_NAMES, State, joint_indices, state_from_joints
+
+TRIAL_TIMEOUT_S = 120.0
+DISCOVERY_LINE = f'{DISCOVERY_RANGE}={LOCALHOST}'
+
+
+def plant_end(diagnostics, run_id):
+    """The plant's end-of-trial DiagnosticStatus of run `run_id`, or None."""
+    for array in diagnostics:
+        for status in array.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if status.name == 'fjr/plant' and values.get('run') == repr(run_id):
+                return status, values
+    return None
+
+
+def states_of(messages):
+    """The fjr States of JointState messages (joints looked up by name)."""
+    out = []
+    for m in messages:
+        indices = joint_indices(m.name)
+        out.append(state_from_joints(indices, m.position, m.velocity))
+    return out
+
+
+def run_id_of(message):
+    """The run number in the plant's ~/start answer 'run <n>'."""
+    return int(message.split()[-1])
+
+
+def wait_for_plant_and_controller(probe):
+    """Both nodes up and wired: their topics matched and their services answering."""
+    assert probe.wait_for_graph(
+        publishers={'/joint_states': {'plant'}, '/clock': {'plant'},
+                    COMMAND_TOPIC: {'controller'}},
+        subscribers={'/joint_states': {'controller'}, COMMAND_TOPIC: {'plant'}}), (
+        'the plant and controller nodes did not appear')
+
+
+def with_method(config, method):
+    """`config` with controller.method switched."""
+    return replace(config, controller=replace(config.controller, method=method))
+
+
+# -- lockstep and free running -------------------------------------------------------------------
+
+def test_lockstep_trial_over_ros_equals_the_pure_loop(ros_nodes, ros_probe, paper_config,
+                                                      pytestconfig):
+    """One trial, plant and controller as processes: every state and command bit for bit.
+
+    The plant starts from the trial's design initial state (parameter initial_state); the
+    reference is fjr_controller.trial.simulate of the same setup in this process.
+    """
+    plant = ros_nodes.start('plant')
+    controller = ros_nodes.start('controller')
+    probe = ros_probe
+    _, states = probe.collect('/joint_states', JointState)
+    _, clock = probe.collect('/clock', Clock)
+    _, commands = probe.collect(COMMAND_TOPIC, Float64MultiArray)
+    _, diagnostics = probe.collect('/diagnostics', DiagnosticArray)
+    wait_for_plant_and_controller(probe)
+    setup = setup_trial(paper_config, 0.0)
+    (result,) = probe.set_parameters('plant', {'initial_state': list(setup.x0)})
+    assert result.successful, result.reason
+    assert probe.trigger('/controller/reset')[0]
+    assert probe.trigger('/plant/reset')[0]
+
+    start = time.monotonic()
+    ok, message = probe.trigger('/plant/start')
+    assert ok, message
+    n = setup.steps + 1
+    assert probe.spin_until(lambda: plant_end(diagnostics, run_id_of(message)) is not None,
+                            TRIAL_TIMEOUT_S), 'the trial did not end'
+    wall = time.monotonic() - start
+    assert probe.spin_until(lambda: len(states) >= n and len(commands) >= n and len(clock) >= n)
+    status, values = plant_end(diagnostics, run_id_of(message))
+    assert status.level == DiagnosticStatus.OK and status.message == 'trial finished'
+    assert values['steps'] == str(setup.steps) and values['rejected_commands'] == '0'
+
+    sim_states, sim_commands, reason = simulate(setup)
+    assert reason == '' and len(sim_states) == n
+    assert len(states) == n and len(commands) == n and len(clock) == n
+    assert all(list(m.name) == list(JOINT_NAMES) for m in states)
+    period = setup.period_ns
+    assert [stamp_ns(m.header.stamp) for m in states] == [k * period for k in range(n)]
+    assert [stamp_ns(c.clock) for c in clock] == [k * period for k in range(n)]
+    assert states_of(states) == list(sim_states)
+    assert [tuple(c.data) for c in commands] == list(sim_commands)
+    # Efforts: link = spring torque K·(θ − q), rotor = the torque applied over the last period.
+    c = paper_config
+    replay = Plant(c.robot, c.motor, c.plant, 0.0, period, setup.x0)
+    for k in range(1, n):
+        applied = replay.step(*sim_commands[k - 1])
+        m, s = states[k], sim_states[k]
+        K = replay.model.K
+        assert tuple(m.effort) == (K * (s.th1 - s.q1), K * (s.th2 - s.q2), *applied)
+    assert plant.alive() and controller.alive()
+    report(pytestconfig, f'\nlockstep trial over ROS: {setup.steps} steps in {wall:.2f} s '
+                         f'({setup.steps / wall:.0f} steps/s), identical to the pure loop')
+
+
+def test_a_trial_that_starts_past_the_runaway_limits_ends_at_once(ros_nodes, ros_probe,
+                                                                  paper_config):
+    """plant.runaway_angle below the path's start (q2 ≈ 1.47 rad): the pure loop stops at k = 0."""
+    ros_nodes.start('plant', 'plant.runaway_angle:=1.0')
+    ros_nodes.start('controller')
+    probe = ros_probe
+    _, states = probe.collect('/joint_states', JointState)
+    _, diagnostics = probe.collect('/diagnostics', DiagnosticArray)
+    wait_for_plant_and_controller(probe)
+    config = replace(paper_config, plant=replace(paper_config.plant, runaway_angle=1.0))
+    setup = setup_trial(config, 0.0)
+    (result,) = probe.set_parameters('plant', {'initial_state': list(setup.x0)})
+    assert result.successful, result.reason
+    assert probe.trigger('/controller/reset')[0] and probe.trigger('/plant/reset')[0]
+    ok, message = probe.trigger('/plant/start')
+    assert ok, message
+    assert probe.spin_until(lambda: plant_end(diagnostics, run_id_of(message)) is not None, 30)
+    probe.spin_for(0.5)
+    status, values = plant_end(diagnostics, run_id_of(message))
+    sim_states, _, reason = simulate(setup)
+    assert status.level == DiagnosticStatus.ERROR and status.message == reason
+    assert values['steps'] == str(len(sim_states) - 1)
+    assert states_of(states) == list(sim_states)
+
+
+def test_free_running_mode_steps_on_a_wall_clock_timer(ros_nodes, ros_probe, pytestconfig):
+    """Mode free_running (set via /plant/set_parameters, then reset and start): states flow."""
+    ros_nodes.start('plant')
+    ros_nodes.start('controller')
+    probe = ros_probe
+    _, states = probe.collect('/joint_states', JointState)
+    _, clock = probe.collect('/clock', Clock)
+    _, commands = probe.collect(COMMAND_TOPIC, Float64MultiArray)
+    _, diagnostics = probe.collect('/diagnostics', DiagnosticArray)
+    wait_for_plant_and_controller(probe)
+    (result,) = probe.set_parameters('plant', {'mode': 'free_running'})
+    assert result.successful, result.reason
+    assert probe.trigger('/controller/reset')[0]
+    assert probe.trigger('/plant/reset')[0]
+    ok, message = probe.trigger('/plant/start')
+    assert ok, message
+    run = run_id_of(message)
+    probe.spin_for(1.0)
+    ok, stopped = probe.trigger('/plant/stop')
+    assert ok and stopped == 'stopped'
+    assert probe.spin_until(lambda: plant_end(diagnostics, run) is not None)
+    status, values = plant_end(diagnostics, run)
+    assert status.level == DiagnosticStatus.WARN and status.message == 'stopped by ~/stop'
+    steps = int(values['steps'])
+    assert probe.spin_until(lambda: len(states) >= steps + 1 and len(clock) >= steps + 1)
+    assert steps >= 20, f'only {steps} steps in 1 s of free running'
+    period = 1_000_000
+    assert [stamp_ns(m.header.stamp) for m in states] == [k * period for k in range(steps + 1)]
+    assert [stamp_ns(c.clock) for c in clock] == [k * period for k in range(steps + 1)]
+    assert len(commands) > 0 and all(len(c.data) == 2 for c in commands)
+    assert all(list(m.name) == list(JOINT_NAMES) for m in states)
+    report(pytestconfig, f'\nfree running: {steps} steps in about 1 s of wall time')
+
+
+# -- refusals ------------------------------------------------------------------------------------
+
+MALFORMED = ([1.0], [1.0, 2.0, 3.0], [math.nan, 0.0], [0.0, math.inf], [])
+
+
+def test_malformed_commands_are_rejected_and_the_plant_keeps_running(ros_nodes, ros_probe,
+                                                                    paper_config):
+    """Wrong length or non-finite commands: logged, not stepped; a valid one still is."""
+    plant = ros_nodes.start('plant')
+    probe = ros_probe
+    subscription, states = probe.collect('/joint_states', JointState)
+    _, diagnostics = probe.collect('/diagnostics', DiagnosticArray)
+    publisher = probe.publisher(COMMAND_TOPIC, Float64MultiArray)
+    assert probe.spin_until(lambda: publisher.get_subscription_count() >= 1
+                            and subscription.get_publisher_count() >= 1, 30)
+    probe.spin_for(0.5)
+    ok, message = probe.trigger('/plant/start')
+    assert ok, message
+    assert probe.spin_until(lambda: len(states) == 1)
+
+    for data in MALFORMED:
+        publisher.publish(Float64MultiArray(data=data))
+    assert plant.wait_for_output('rejected command', 10), plant.output()
+    probe.spin_for(1.0)
+    assert len(states) == 1, 'a malformed command advanced the plant'
+
+    valid = (0.05, -0.02)
+    publisher.publish(Float64MultiArray(data=list(valid)))
+    assert probe.spin_until(lambda: len(states) == 2), 'a valid command was not answered'
+    x0 = states_of(states)[0]
+    c = paper_config
+    reference = Plant(c.robot, c.motor, c.plant, 0.0, c.controller.period_ns, x0)
+    reference.step(*valid)
+    assert stamp_ns(states[1].header.stamp) == c.controller.period_ns
+    assert states_of(states)[1] == reference.state
+
+    assert probe.trigger('/plant/stop') == (True, 'stopped')
+    assert probe.spin_until(lambda: plant_end(diagnostics, run_id_of(message)) is not None)
+    _, values = plant_end(diagnostics, run_id_of(message))
+    assert values['rejected_commands'] == repr(len(MALFORMED))
+    assert values['steps'] == '1'
+    assert plant.alive()
+
+
+PLANT_REFUSALS = [
+    ('robot.K', -1.0, 'robot.K'),  # below the descriptor's floating_point_range (rclpy)
+    ('robot.K', 0.0, 'robot.K'),  # in that range, but K > 0: the set-parameters callback
+    ('payload', -1.0, 'payload'),
+    ('mode', 'bogus', 'mode'),
+    ('initial_state', [0.0, 1.0], 'initial_state'),
+    ('controller.rate_hz', 0.0, 'controller.rate_hz'),
+]
+CONTROLLER_REFUSALS = [
+    ('controller.method', 'bogus', 'controller.method'),
+    ('controller.poles', [1.0], 'controller.poles'),
+    ('payload', -1.0, 'payload'),
+    ('joints', ['joint1'], 'joints'),
+]
+
+
+def test_out_of_range_parameters_are_refused_with_a_reason(ros_nodes, ros_probe):
+    """rcl_interfaces SetParameters with a bad value: refused, reason given, node unchanged."""
+    plant = ros_nodes.start('plant')
+    controller = ros_nodes.start('controller')
+    probe = ros_probe
+    wait_for_plant_and_controller(probe)
+    for node, refusals in (('plant', PLANT_REFUSALS), ('controller', CONTROLLER_REFUSALS)):
+        before = probe.get_parameters(node, [name for name, _, _ in refusals])
+        for name, value, mention in refusals:
+            (result,) = probe.set_parameters(node, {name: value})
+            assert not result.successful, f'/{node} accepted {name} = {value!r}'
+            assert result.reason, f'/{node} refused {name} = {value!r} without a reason'
+            assert mention in result.reason or name in result.reason, result.reason
+        assert probe.get_parameters(node, before) == before
+    # Both still answer, and still take a valid change.
+    ok, message = probe.trigger('/controller/reset')
+    assert ok and message.startswith('link_fl, gains')
+    (result,) = probe.set_parameters('plant', {'payload': 0.5})
+    assert result.successful, result.reason
+    assert probe.trigger('/plant/reset') == (True, 'reset: payload 0.5 kg')
+    assert plant.alive() and controller.alive()
+
+
+# -- discovery range -----------------------------------------------------------------------------
+
+def test_entry_points_default_to_localhost_discovery(ros_nodes, tmp_path):
+    """With ROS_AUTOMATIC_DISCOVERY_RANGE unset, each entry point sets LOCALHOST and logs it.
+
+    ROS_LOCALHOST_ONLY=1 keeps DDS on this host even if an entry point failed to set the range;
+    the log line shows the variable the node itself sees.
+    """
+    safety = {'ROS_LOCALHOST_ONLY': '1'}
+    started = [
+        ros_nodes.start('plant', env=safety, unset=[DISCOVERY_RANGE]),
+        ros_nodes.start('controller', env=safety, unset=[DISCOVERY_RANGE]),
+        ros_nodes.start('dlcc', 'plant:=absent_plant', 'controller:=absent_controller',
+                        f'out:={tmp_path / "out"}', f'bags:={tmp_path / "bags"}',
+                        env=safety, unset=[DISCOVERY_RANGE]),
+    ]
+    for process in started:
+        assert DISCOVERY_RANGE not in process.popen.args  # not passed on the command line
+        assert process.wait_for_output(DISCOVERY_LINE, 30), (
+            f'{process.name} did not log {DISCOVERY_LINE}:\n{process.output()}')
+
+
+def test_a_users_discovery_range_is_kept(ros_nodes, monkeypatch):
+    """An explicit value is kept: LOCALHOST by a started node; 'OFF' checked in this process."""
+    plant = ros_nodes.start('plant', env={DISCOVERY_RANGE: LOCALHOST})
+    assert plant.wait_for_output(DISCOVERY_LINE, 30), plant.output()
+    monkeypatch.setenv(DISCOVERY_RANGE, 'OFF')  # no rclpy.init here: nothing runs DDS with it
+    assert ensure_localhost_discovery() == 'OFF'
+    monkeypatch.delenv(DISCOVERY_RANGE)
+    assert ensure_localhost_discovery() == LOCALHOST
+
+
+# -- the controller ------------------------------------------------------------------------------
+
+OFFSETS_NS = (0, 1_000_000, 2_500_000, 7_000_000, 1_234_567_891)  # from the first stamp
+REORDERED = ('joint2_rotor', 'gripper', 'joint1', 'joint2', 'joint1_rotor')
+
+
+def joint_state(stamp, state, names=REORDERED):
+    """A JointState with `state` (fjr State) under `names` ('gripper' gets 0.5 rad, 0 rad/s)."""
+    position = {'joint1': state.q1, 'joint2': state.q2, 'joint1_rotor': state.th1,
+                'joint2_rotor': state.th2, 'gripper': 0.5}
+    velocity = {'joint1': state.dq1, 'joint2': state.dq2, 'joint1_rotor': state.dth1,
+                'joint2_rotor': state.dth2, 'gripper': 0.0}
+    m = JointState(name=list(names), position=[position[n] for n in names],
+                   velocity=[velocity[n] for n in names], effort=[])
+    m.header.stamp.sec, m.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
+    return m
+
+
+def near(x0, rng, count):
+    """`count` states scattered around `x0` (seeded)."""
+    return [State(*(np.asarray(x0) + rng.normal(0.0, 1e-3, len(x0))).tolist())
+            for _ in range(count)]
+
+
+def test_controller_looks_joints_up_by_name(ros_nodes, ros_probe, paper_config):
+    """Joints in another order (and an extra one): commands equal the pure law's, bit for bit."""
+    controller = ros_nodes.start('controller')
+    probe = ros_probe
+    subscription, commands = probe.collect(COMMAND_TOPIC, Float64MultiArray)
+    publisher = probe.publisher('/joint_states', JointState)
+    assert probe.spin_until(lambda: publisher.get_subscription_count() >= 1
+                            and subscription.get_publisher_count() >= 1, 30)
+    probe.spin_for(0.5)
+    rng = np.random.default_rng(20240605)
+
+    # A state without the rotor joints is refused by name, and sets no time origin.
+    x0 = State(*setup_trial(paper_config, 0.0).x0)
+    publisher.publish(joint_state(0, x0, names=('joint1', 'joint2')))
+    assert controller.wait_for_output('joint state lacks joint1_rotor, joint2_rotor', 10)
+
+    for config, payload, origin in ((paper_config, 0.0, 7_000_000_000),
+                                    (with_method(paper_config, 'joint_fl'), 0.75, 0)):
+        method = config.controller.method
+        if method != paper_config.controller.method:
+            (a, b) = probe.set_parameters('controller', {'controller.method': method,
+                                                         'payload': payload})
+            assert a.successful and b.successful, (a.reason, b.reason)
+            assert probe.trigger('/controller/reset')[0]
+        setup = setup_trial(config, payload)
+        sent = list(zip(OFFSETS_NS, near(setup.x0, rng, len(OFFSETS_NS))))
+        commands.clear()
+        for offset, state in sent:
+            publisher.publish(joint_state(origin + offset, state))
+        assert probe.spin_until(lambda: len(commands) == len(OFFSETS_NS)), (
+            f'{len(commands)} of {len(sent)} commands; controller log:\n{controller.output()}')
+        for (offset, state), command in zip(sent, commands):
+            t = ((origin + offset) - origin) / 1e9  # as the node: stamp minus the first stamp
+            assert tuple(command.data) == setup.law.torque(t, state), (method, t)
+    assert controller.alive()
+
+
+# -- process handling ----------------------------------------------------------------------------
+
+def test_nodes_exit_cleanly_on_sigint(ros_nodes, ros_probe):
+    """Ctrl-C (SIGINT), as under `ros2 run`: each node exits 0, without a traceback."""
+    started = [ros_nodes.start('plant'), ros_nodes.start('controller')]
+    probe = ros_probe
+    wait_for_plant_and_controller(probe)
+    assert {'plant', 'controller'} <= set(probe.node.get_node_names())
+    for process in started:
+        code = ros_nodes.stop(process)
+        assert process.stopped_by == signal.SIGINT, f'{process.name} needed {process.stopped_by}'
+        assert code == 0, f'{process.name} exited {code}:\n{process.output()}'
+        assert 'Traceback' not in process.output(), process.output()
+
+
+@pytest.mark.parametrize('name', ['plant', 'controller'])
+def test_each_node_logs_that_it_is_ready(ros_nodes, name):
+    """The startup line of each node: what it runs with (read from the packaged defaults)."""
+    process = ros_nodes.start(name)
+    ready = {'plant': 'plant ready: payload 0 kg, lockstep, period 1000000 ns, 5000 steps',
+             'controller': 'controller ready: link_fl, gains [10000.0, 4000.0, 600.0, 40.0]'}
+    assert process.wait_for_output(ready[name], 30), process.output()
+
+
+# -- the domain fixture --------------------------------------------------------------------------
+
+def test_a_domain_held_by_another_test_run_is_skipped(tmp_path):
+    """claim_domain takes the first id whose lock file no other process holds (flock)."""
+    pattern = str(tmp_path / 'domain_{}.lock')
+    with open(pattern.format(41), 'a') as other_run:
+        fcntl.flock(other_run, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        domain, lock = claim_domain(range(41, 43), pattern, in_use=lambda d: [])
+        try:
+            assert domain == 42
+        finally:
+            lock.close()
+    domain, lock = claim_domain(range(41, 43), pattern, in_use=lambda d: [])
+    lock.close()
+    assert domain == 41  # released with its holder
+
+
+def test_a_domain_where_nodes_run_is_skipped(ros_nodes, ros_domain_id, tmp_path):
+    """A domain whose graph has nodes (here a plant of this test) is not claimed."""
+    plant = ros_nodes.start('plant')
+    assert plant.wait_for_output('plant ready', 30), plant.output()
+    pattern = str(tmp_path / 'domain_{}.lock')
+    with pytest.raises(pytest.fail.Exception, match=r"nodes seen: \{\d+: \['plant'\]\}"):
+        claim_domain(range(ros_domain_id, ros_domain_id + 1), pattern)

@@ -1,0 +1,382 @@
+"""The DLCC study over ROS 2 (plant, controller, supervisor as processes) equals the pure study.
+
+`python -m fjr_dlcc.launch_study` runs once per configuration (module fixture `study_runs`) with
+the colcon-built workspace: a reduced study (two methods, coarse search: a fast check), a study
+whose every trial diverges (the early-end path of the lockstep), then
+the full default study of config/paper.yaml. The same study runs in this process
+(fjr_dlcc.study.run_and_report) as the reference. Exact equality is expected throughout: both
+sides call the same functions at the same integer-nanosecond sample times.
+
+Each recording is then checked on its own: it opens with the independent `rosbags` reader and
+with `mcap` + mcap-ros2-support; replaying its commands through fjr_sim.plant.Plant reproduces
+its states; and its metadata alone (custom_data) reruns the trial to the same states.
+"""
+
+from dataclasses import dataclass, field
+import json
+import math
+from pathlib import Path
+import subprocess
+import sys
+import time
+
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+import numpy as np
+import pytest
+from ros_fixtures import (
+    PAPER_YAML,
+    group_exists,
+    node_env,
+    report,
+    start_in_own_group,
+    stop_group,
+)
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_typestore
+import yaml
+
+from fjr_controller.trial import run_trial
+from fjr_dlcc.study import method_config, run_and_report
+from fjr_sim.params import load_config
+from fjr_sim.plant import Plant
+from fjr_sim.state import STATE_NAMES, joint_indices
+
+LAUNCH_TIMEOUT_S = 900
+COMMANDS = '/effort_controller/commands'
+TOPIC_TYPES = {
+    '/joint_states': 'sensor_msgs/msg/JointState',
+    COMMANDS: 'std_msgs/msg/Float64MultiArray',
+    '/clock': 'rosgraph_msgs/msg/Clock',
+    '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
+}
+# Changes to config/paper.yaml per study (section -> fields); 'paper' is the file as it is.
+STUDY_CHANGES = {
+    # A fast first check: two methods, a coarse search.
+    'reduced': {'study': {'methods': ['link_fl', 'feedforward'], 'payload_step': 0.5,
+                          'tolerance': 0.25, 'probe_steps': 1}},
+    # Every trial ends as diverged (rotor speed over 0.05 rad/s near t = 2.26 s): 8 trials.
+    'diverging': {'plant': {'runaway_speed': 0.05},
+                  'study': {'payload_step': 0.5, 'tolerance': 0.25, 'probe_steps': 1,
+                            'max_payload': 1.0}},
+    'paper': {},
+}
+STUDIES = tuple(STUDY_CHANGES)
+
+
+@dataclass
+class StudyRuns:
+    """One study over ROS (the launcher) and in this process, and what each left behind."""
+
+    name: str
+    config_path: Path
+    config: object  # fjr_sim.params.Config
+    root: Path
+    ros_out: Path
+    bags: Path
+    wall_s: float  # the launcher's wall time
+    returncode: int
+    stdout: str
+    stderr: str
+    leftovers: list  # `ps` lines of processes running the workspace's executables afterwards
+    group_left: bool  # whether any process of the launcher's process group remained
+    ros_summary: dict
+    summary: dict  # the in-process study's summary
+    records: dict = field(default_factory=dict)  # (method, index) -> in-process TrialRecord
+
+    @property
+    def trials(self):
+        """(method, summary.json trial entry) of every trial of the ROS study."""
+        return [(method, entry) for method, c in self.ros_summary['controllers'].items()
+                for entry in c['search']['trials']]
+
+
+def write_config(path, changes):
+    """config/paper.yaml with `changes` (section -> fields) applied, written to `path`."""
+    document = yaml.safe_load(PAPER_YAML.read_text())
+    for section, values in changes.items():
+        document['/**']['ros__parameters'][section].update(values)
+    path.write_text(yaml.safe_dump(document, sort_keys=False))
+    return path
+
+
+def processes_running(directory):
+    """`ps` lines of processes whose command line names a file in `directory`."""
+    listing = subprocess.run(['ps', '-eo', 'pid=,args='], capture_output=True, text=True,
+                             check=True).stdout
+    return [line.strip() for line in listing.splitlines() if f'{directory}/' in line]
+
+
+@pytest.fixture(scope='module', params=STUDIES)
+def study_runs(request, ros_workspace, ros_domain_id, tmp_path_factory, pytestconfig):
+    """The launcher's study over ROS and, meanwhile, the same study in this process."""
+    name = request.param
+    root = tmp_path_factory.mktemp(f'study_{name}')
+    changes = STUDY_CHANGES[name]
+    config_path = write_config(root / f'{name}.yaml', changes) if changes else PAPER_YAML
+    config = load_config(config_path)
+    ros_out, bags = root / 'ros_out', root / 'bags'
+    env = node_env(ros_workspace, ros_domain_id, root / 'ros_log')
+    command = [sys.executable, '-m', 'fjr_dlcc.launch_study', '--config', str(config_path),
+               '--out', str(ros_out), '--bags', str(bags), '--no-progress']
+    stdout_path, stderr_path = root / 'launch.stdout', root / 'launch.stderr'
+    start = time.monotonic()
+    launcher = start_in_own_group(command, env, root, stdout_path, stderr_path)
+    try:
+        records = {}
+
+        def keep(record):
+            records[(record.trial.method, record.index)] = record
+
+        summary = run_and_report(config, root / 'in_process', on_trial=keep,
+                                 show_progress=False)
+        try:
+            returncode = launcher.wait(LAUNCH_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            pytest.fail(f'the {name} study over ROS took longer than {LAUNCH_TIMEOUT_S} s:\n'
+                        + stderr_path.read_text(errors='replace')[-5000:])
+        wall = time.monotonic() - start
+        group_left = group_exists(launcher.pid)
+        leftovers = processes_running(ros_workspace.prefix / 'lib' / 'fjr')
+    finally:
+        stop_group(launcher)
+    stdout, stderr = stdout_path.read_text(), stderr_path.read_text()
+    summary_path = ros_out / 'summary.json'
+    ros_summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
+    runs = StudyRuns(name, config_path, config, root, ros_out, bags, wall, returncode, stdout,
+                     stderr, leftovers, group_left, ros_summary, summary, records)
+    n = len(runs.trials)
+    report(pytestconfig, f'\n{name} study over ROS ({", ".join(config.study.methods)}): {n} '
+                         f'trials in {wall:.0f} s ({wall / max(n, 1):.1f} s per trial), '
+                         f'exit code {returncode}')
+    return runs
+
+
+# -- reading a recording -------------------------------------------------------------------------
+
+@dataclass
+class Recorded:
+    """What one recording holds, read with rosbags (the states and commands as arrays)."""
+
+    path: Path
+    info: dict  # rosbag2_bagfile_information
+    custom: dict  # custom_data
+    topics: dict  # topic -> message type
+    counts: dict  # topic -> message count (the reader's connections)
+    state_times: list  # log times of /joint_states [ns]
+    state_stamps: list  # header stamps of /joint_states [ns]
+    states: np.ndarray  # (n, 8), fjr_sim.state layout
+    commands: np.ndarray  # (m, 2)
+
+
+_STORE = get_typestore(Stores.ROS2_JAZZY)
+
+
+def state_of(msg):
+    """[q1, q2, th1, th2, dq1, dq2, dth1, dth2] of a decoded JointState (joints by name)."""
+    indices = joint_indices(list(msg.name))
+    return [float(msg.position[i]) for i in indices] + [float(msg.velocity[i]) for i in indices]
+
+
+def read_with_rosbags(path):
+    """The Recorded of rosbag2 folder `path`, via rosbags.rosbag2.Reader."""
+    info = yaml.safe_load((path / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    states, times, stamps, commands = [], [], [], []
+    with Reader(path) as reader:
+        connections = {c.topic: c for c in reader.connections}
+        topics = {t: c.msgtype for t, c in connections.items()}
+        counts = {t: c.msgcount for t, c in connections.items()}
+        wanted = [connections['/joint_states'], connections[COMMANDS]]
+        for connection, log_ns, raw in reader.messages(connections=wanted):
+            msg = _STORE.deserialize_cdr(raw, connection.msgtype)
+            if connection.topic == COMMANDS:
+                commands.append(msg.data.tolist())
+                continue
+            states.append(state_of(msg))
+            times.append(log_ns)
+            stamps.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+    return Recorded(path, info, dict(info.get('custom_data') or {}), topics, counts, times,
+                    stamps, np.array(states, dtype=float).reshape(-1, len(STATE_NAMES)),
+                    np.array(commands, dtype=float).reshape(-1, 2))
+
+
+@pytest.fixture(scope='module')
+def recordings(study_runs):
+    """(method, index) -> Recorded, for every trial of the ROS study."""
+    return {(method, entry['index']): read_with_rosbags(Path(entry['recording']))
+            for method, entry in study_runs.trials}
+
+
+def without_recordings(controllers):
+    """The summary's controllers with the (different) recording paths left out."""
+    out = json.loads(json.dumps(controllers))
+    for c in out.values():
+        for entry in c['search']['trials']:
+            entry.pop('recording')
+    return out
+
+
+def same(a, b):
+    """Deep equality in which NaN equals NaN (floats otherwise exactly)."""
+    if isinstance(a, float) and isinstance(b, float):
+        return a == b or (math.isnan(a) and math.isnan(b))
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b))
+    return type(a) is type(b) and a == b
+
+
+def config_of(recorded, directory):
+    """The Config in a recording's custom_data['config'], through a file as a user would."""
+    path = directory / f'{recorded.path.name}.yaml'
+    path.write_text(recorded.custom['config'])
+    return load_config(path)
+
+
+# -- the launcher --------------------------------------------------------------------------------
+
+def test_launcher_runs_the_study_and_leaves_nothing_behind(study_runs, ros_workspace,
+                                                           ros_domain_id):
+    """Exit code 0, the executables it started (from the ament index) all gone, paths printed."""
+    runs = study_runs
+    assert runs.returncode == 0, f'{runs.stdout[-3000:]}\n{runs.stderr[-5000:]}'
+    assert not runs.group_left, 'a process of the launcher remained after it exited'
+    assert runs.leftovers == [], runs.leftovers
+    executables = ', '.join(str(ros_workspace.executable(n)) for n in ('plant', 'controller',
+                                                                        'dlcc'))
+    assert (f'starting {executables} (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, '
+            f'ROS_DOMAIN_ID={ros_domain_id})') in runs.stdout
+    study = runs.config.study.name
+    assert f'recordings: {runs.bags / study}/' in runs.stdout
+    assert f'report: {runs.ros_out / "report.md"}' in runs.stdout
+    assert (runs.ros_out / 'report.md').is_file()
+    assert 'Traceback' not in runs.stderr, runs.stderr[-5000:]
+
+
+# -- parity with the in-process study ------------------------------------------------------------
+
+def test_dlcc_and_trial_lists_equal_the_in_process_study(study_runs, request):
+    """Same DLCC, binding constraint, joint and time per method, and the same trials."""
+    ros, pure = study_runs.ros_summary, study_runs.summary
+    assert ros['config'] == pure['config'] and ros['fjr_version'] == pure['fjr_version']
+    assert list(ros['controllers']) == list(study_runs.config.study.methods)
+    for method, c in ros['controllers'].items():
+        p = pure['controllers'][method]
+        for key in ('dlcc_kg', 'binding', 'joint', 'time_s', 'failing_payload_kg', 'margin'):
+            assert same(c['search'][key], p['search'][key]), (method, key)
+        assert same(c['coefficient'], p['coefficient']), method
+        assert c['gains'] == p['gains'], method
+
+        def trial_list(s):
+            return [(t['payload_kg'], t['passed'], t['max_utilization'], t['max_tip_error_m'],
+                     t['samples'], t['reason']) for t in s['search']['trials']]
+
+        assert same(trial_list(c), trial_list(p)), method
+    assert same(without_recordings(ros['controllers']), without_recordings(pure['controllers']))
+
+
+def test_recorded_states_equal_the_in_process_trials(study_runs, recordings):
+    """Each bag's /joint_states are the in-process trial's states, sample for sample."""
+    assert recordings.keys() == study_runs.records.keys()
+    for key, recorded in recordings.items():
+        assert np.array_equal(recorded.states, study_runs.records[key].trial.state), key
+
+
+def test_recorded_commands_equal_the_in_process_trials(study_runs, recordings, request,
+                                                       pytestconfig):
+    """Each bag's /effort_controller/commands are the in-process trial's tau_cmd.
+
+    A diverged trial has NaN at its runaway sample in the pure loop (no command asked for), so
+    its recording holds one command fewer than states.
+    """
+    diverged = [k for k, r in study_runs.records.items() if r.trial.diverged]
+    extra = [k for k in diverged if len(recordings[k].commands) == len(recordings[k].states)]
+    if diverged:
+        report(pytestconfig, f'\n{study_runs.name}: {len(extra)} of {len(diverged)} diverged '
+                             "trials recorded (and evaluated) the controller's answer to the "
+                             'runaway state')
+    assert recordings.keys() == study_runs.records.keys()
+    for key, recorded in recordings.items():
+        trial = study_runs.records[key].trial
+        n = len(trial.t) - 1 if trial.diverged else len(trial.t)
+        assert len(recorded.commands) == n, key
+        assert np.array_equal(recorded.commands, trial.tau_cmd[:n]), key
+        assert (~np.isfinite(trial.tau_cmd[n:])).any(axis=1).all(), key
+
+
+# -- each recording on its own -------------------------------------------------------------------
+
+def test_recordings_open_with_rosbags_and_mcap(study_runs, recordings):
+    """rosbag2 layout, profile ros2, ros2msg schemas, cdr; one state per control step."""
+    decoder = DecoderFactory()
+    complete = 0
+    for (method, index), recorded in recordings.items():
+        info = recorded.info
+        entry = study_runs.ros_summary['controllers'][method]['search']['trials'][index]
+        period, steps = int(recorded.custom['period_ns']), int(recorded.custom['steps'])
+        n = entry['samples']
+        assert info['storage_identifier'] == 'mcap'
+        assert recorded.topics.items() >= TOPIC_TYPES.items()
+        assert recorded.counts['/joint_states'] == n == len(recorded.states)
+        assert recorded.state_times == recorded.state_stamps == [k * period for k in range(n)]
+        if entry['reason'] == '':
+            assert n == steps + 1
+            complete += 1
+        (mcap_name,) = info['relative_file_paths']
+        with open(recorded.path / mcap_name, 'rb') as stream:
+            reader = make_reader(stream, decoder_factories=[decoder])
+            assert reader.get_header().profile == 'ros2'
+            summary = reader.get_summary()
+            assert {s.encoding for s in summary.schemas.values()} == {'ros2msg'}
+            assert {c.message_encoding for c in summary.channels.values()} == {'cdr'}
+            channel_types = {c.topic: summary.schemas[c.schema_id].name
+                             for c in summary.channels.values()}
+            assert channel_types == recorded.topics
+            counts = summary.statistics.channel_message_counts
+            assert {c.topic: counts[i] for i, c in summary.channels.items()} == recorded.counts
+            decoded = [state_of(m) for _, _, _, m in
+                       reader.iter_decoded_messages(topics=['/joint_states'])]
+        assert np.array_equal(np.array(decoded), recorded.states), (method, index)
+    assert complete == sum(1 for _, e in study_runs.trials if e['reason'] == '')
+
+
+def test_replaying_recorded_commands_reproduces_the_recorded_states(study_runs, recordings,
+                                                                    tmp_path):
+    """fjr_sim.plant.Plant with the recorded payload and initial state, fed the commands."""
+    for key, recorded in recordings.items():
+        custom = recorded.custom
+        config = config_of(recorded, tmp_path)
+        x0 = json.loads(custom['initial_state'])
+        assert x0 == recorded.states[0].tolist(), key
+        plant = Plant(config.robot, config.motor, config.plant, float(custom['payload_kg']),
+                      int(custom['period_ns']), x0)
+        replayed = [plant.state]
+        for tau in recorded.commands[:len(recorded.states) - 1]:
+            plant.step(float(tau[0]), float(tau[1]))  # the plant clips to the motor band
+            replayed.append(plant.state)
+        assert np.array_equal(np.array(replayed), recorded.states), key
+
+
+def test_recording_metadata_alone_reruns_the_trial(study_runs, recordings, tmp_path):
+    """custom_data: full parameters YAML, payload, method, gains, initial state, verdict."""
+    for (method, index), recorded in recordings.items():
+        custom = recorded.custom
+        entry = study_runs.ros_summary['controllers'][method]['search']['trials'][index]
+        assert custom['method'] == method and int(custom['trial_index']) == index
+        assert custom['study'] == study_runs.config.study.name
+        config = method_config(config_of(recorded, tmp_path), custom['method'])
+        assert config.controller.method == method
+        payload = float(custom['payload_kg'])
+        assert payload == entry['payload_kg']
+        rerun = run_trial(config, payload)
+        assert np.array_equal(rerun.state, recorded.states), (method, index)
+        assert json.loads(custom['gains']) == list(rerun.gains)
+        assert json.loads(custom['initial_state']) == rerun.state[0].tolist()
+        assert custom['passed'] == str(entry['passed']).lower()
+        assert custom['binding'] == entry['binding']
+        if entry['max_utilization'] is not None:
+            assert float(custom['max_utilization']) == entry['max_utilization']
+        if entry['max_tip_error_m'] is not None:
+            assert float(custom['max_tip_error_m']) == entry['max_tip_error_m']
+
