@@ -66,22 +66,10 @@ class ArmModel:
     def derivative(self, x, tau1, tau2):
         """State derivative ẋ of state `x` (fjr_sim.state layout) under rotor torques [N·m]."""
         q1, q2, th1, th2, dq1, dq2, dth1, dth2 = x
-        cq, sq = math.cos(q2), math.sin(q2)
-        b = self.b
-        d11 = self.a + 2.0 * b * cq
-        d12 = self.d + b * cq
-        d22 = self.d
-        C = b * sq
-        K = self.K
-        s1 = K * (th1 - q1)
-        s2 = K * (th2 - q2)
-        r1 = s1 + C * (dq2 * dq2 + 2.0 * dq1 * dq2)
-        r2 = s2 - C * dq1 * dq1
-        det = d11 * d22 - d12 * d12
-        inv_jr = 1.0 / self.Jr
-        return (dq1, dq2, dth1, dth2,
-                (d22 * r1 - d12 * r2) / det, (d11 * r2 - d12 * r1) / det,
-                (tau1 - s1) * inv_jr, (tau2 - s2) * inv_jr)
+        ddq1, ddq2 = self.link_acceleration(q1, q2, th1, th2, dq1, dq2)
+        K, Jr = self.K, self.Jr
+        return (dq1, dq2, dth1, dth2, ddq1, ddq2,
+                (tau1 - K * (th1 - q1)) / Jr, (tau2 - K * (th2 - q2)) / Jr)
 
     def energy(self, x):
         """Total energy [J]: link and rotor kinetic energy plus spring potential (no gravity)."""

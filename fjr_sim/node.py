@@ -319,15 +319,14 @@ class PlantNode(Node):
         if self._plant.steps >= self._steps_total:
             self._finish('trial finished', DiagnosticStatus.OK)
             return
-        self._applied = self._plant.step(data[0], data[1])
-        self._publish_state()
-        detail = self._plant.runaway()
-        if detail:
-            self._finish(divergence_reason(self._plant.steps * self._period_ns / 1e9, detail),
-                         DiagnosticStatus.ERROR)
+        self._step(data[0], data[1])
 
     def _on_tick(self):
-        self._applied = self._plant.step(*self._command)
+        self._step(*self._command)
+
+    def _step(self, tau1, tau2):
+        """One control period under the commanded torques, the next state out, runaway check."""
+        self._applied = self._plant.step(tau1, tau2)
         self._publish_state()
         detail = self._plant.runaway()
         if detail:
