@@ -24,6 +24,7 @@ from fjr_controller.laws import make_law
 from fjr_controller.reference import CachedReference
 from fjr_sim.clock import sample_count, sample_time
 from fjr_sim.dynamics import ArmModel
+from fjr_sim.motor import torque_band
 from fjr_sim.params import ConfigError, load_config
 from fjr_sim.path import DesiredPath, PathError
 from fjr_sim.plant import Plant, divergence_reason
@@ -149,11 +150,6 @@ class Trial:
                                 self.tip_error, self.utilization))
 
 
-def _band(motor, speed):
-    drop = motor.tau_stall / motor.w_noload * speed
-    return -motor.tau_stall - drop, motor.tau_stall - drop
-
-
 def evaluate_samples(setup, states, commands, reason=''):
     """The Trial of recorded states (n × 8) and commands (n × 2) of a trial set up by `setup`."""
     config = setup.config
@@ -162,7 +158,7 @@ def evaluate_samples(setup, states, commands, reason=''):
     n = len(state)
     t = np.array([sample_time(k, setup.period_ns) for k in range(n)])
     speed = state[:, [STATE_NAMES.index('dth1'), STATE_NAMES.index('dth2')]]
-    lo, hi = _band(config.motor, speed)
+    lo, hi = torque_band(config.motor, speed)
     tau = np.minimum(np.maximum(tau_cmd, lo), hi)
     limit = np.where(tau_cmd >= 0.0, hi, -lo)
     with np.errstate(divide='ignore', invalid='ignore', over='ignore'):

@@ -22,6 +22,7 @@ import math
 
 import numpy as np
 
+from fjr_sim.motor import torque_band
 from fjr_sim.state import STATE_NAMES
 
 ROTOR_SPEEDS = [STATE_NAMES.index('dth1'), STATE_NAMES.index('dth2')]
@@ -69,9 +70,9 @@ def load_coefficients(no_load, reference, motor, r_p, m_ref):
         raise CoefficientError('the no-load and reference trials have different sample counts')
     tau_e = reference.tau_cmd
     speed = reference.state[:, ROTOR_SPEEDS]
-    drop = motor.tau_stall / motor.w_noload * speed
-    headroom_up = motor.tau_stall - drop - tau_e  # eq. 10, τ⁺
-    headroom_down = -motor.tau_stall - drop - tau_e  # eq. 10, τ⁻
+    lo, hi = torque_band(motor, speed)  # eq. 9 at the reference trial's rotor speeds
+    headroom_up = hi - tau_e  # eq. 10, τ⁺
+    headroom_down = lo - tau_e  # eq. 10, τ⁻
     tau_a = np.where(tau_e >= 0.0, headroom_up, -headroom_down)  # eq. 11
     growth = np.max(np.abs(tau_e), axis=0) - np.max(np.abs(no_load.tau_cmd), axis=0)
     c_a = np.column_stack([_safe_ratio(tau_a[:, i], growth[i]) for i in (0, 1)])  # eq. 12

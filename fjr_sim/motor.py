@@ -7,7 +7,7 @@ import math
 
 
 def torque_band(motor, speed):
-    """Available torque interval (u⁻, u⁺) [N·m] at rotor speed `speed` [rad/s]."""
+    """Available torque interval (u⁻, u⁺) [N·m] at rotor speed(s) `speed` [rad/s] (or an array)."""
     drop = motor.tau_stall / motor.w_noload * speed
     return -motor.tau_stall - drop, motor.tau_stall - drop
 
