@@ -12,7 +12,7 @@ from dataclasses import replace
 import math
 import os
 
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -26,10 +26,12 @@ from fjr_sim.node import (
     DISCOVERY_RANGE,
     LARGEST,
     RELIABLE,
+    SubscriptionLoop,
     config_sections_from_parameters,
     declare_config_parameters,
     load_defaults,
     parameter_value,
+    refusing_invalid,
     run,
 )
 from fjr_sim.params import ConfigError
@@ -61,20 +63,20 @@ class ControllerNode(Node):
             description='link joint names on /joint_states (joint 1, joint 2)'))
         self.declare_parameter('rotor_joints', list(ROTOR_JOINTS), ParameterDescriptor(
             description='rotor joint names on /joint_states (joint 1, joint 2)'))
-        self.add_on_set_parameters_callback(self._check_parameters)
+        self.add_on_set_parameters_callback(refusing_invalid(self._build))
         self._command_pub = self.create_publisher(Float64MultiArray, COMMAND_TOPIC, RELIABLE)
-        self.create_subscription(JointState, '/joint_states', self._on_state, RELIABLE)
+        self._loop = SubscriptionLoop(self)
+        self._loop.subscribe(JointState, '/joint_states', self._on_state, RELIABLE)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self._indices = {}
         self._configure()
+        self._loop.start()
         self.get_logger().info(f'controller ready: {self._method}, gains {list(self._gains)}')
 
-    def _check_parameters(self, parameters):
-        try:
-            self._build(parameters)
-        except (ConfigError, PathError, ValueError) as error:
-            return SetParametersResult(successful=False, reason=str(error))
-        return SetParametersResult(successful=True)
+    def destroy_node(self):
+        """Stop the subscription thread, then destroy the node."""
+        self._loop.stop()
+        super().destroy_node()
 
     def _build(self, changes=()):
         """Law, gains and joint names from the parameters with `changes` applied (validated)."""
@@ -98,7 +100,8 @@ class ControllerNode(Node):
 
     def _on_reset(self, request, response):
         try:
-            self._configure()
+            with self._loop.lock:
+                self._configure()
         except (ConfigError, PathError) as error:
             response.success, response.message = False, str(error)
             return response

@@ -50,6 +50,7 @@ from fjr_sim.node import (
     COMMAND_TOPIC,
     DISCOVERY_RANGE,
     RELIABLE,
+    SubscriptionLoop,
     config_sections_from_parameters,
     declare_config_parameters,
     ensure_localhost_discovery,
@@ -129,12 +130,14 @@ class SupervisorNode(Node):
         self.declare_parameter('progress', True, ParameterDescriptor(
             description='show a progress bar of the trials'))
         self._capture = None
+        self._loop = SubscriptionLoop(self)
         for topic, kind, callback in (
                 ('/joint_states', JointState, self._on_state),
                 (COMMAND_TOPIC, Float64MultiArray, self._on_command),
-                ('/clock', ClockMsg, self._on_clock),
-                ('/diagnostics', DiagnosticArray, self._on_diagnostics)):
-            self.create_subscription(kind, topic, callback, RELIABLE, raw=True)
+                ('/clock', ClockMsg, self._on_clock)):
+            self._loop.subscribe(kind, topic, callback, RELIABLE, raw=True)
+        self.create_subscription(
+            DiagnosticArray, '/diagnostics', self._on_diagnostics, RELIABLE, raw=True)
         plant = self.get_parameter('plant').value
         controller = self.get_parameter('controller').value
         self._plant_params = self.create_client(
@@ -146,6 +149,12 @@ class SupervisorNode(Node):
         self._plant_stop = self.create_client(Trigger, f'/{plant}/stop')
         self._controller_reset = self.create_client(Trigger, f'/{controller}/reset')
         self._last = None
+        self._loop.start()
+
+    def destroy_node(self):
+        """Stop the subscription thread, then destroy the node."""
+        self._loop.stop()
+        super().destroy_node()
 
     # Capture (executor thread) -----------------------------------------------------------
 
@@ -236,7 +245,8 @@ class SupervisorNode(Node):
             status, values = capture.end if capture.end else (None, {})
             steps = int(values.get('steps', len(capture.states) - 1))
             finished = status is not None and status.level == StatusMsg.OK
-            self._wait_for_messages(capture, steps + 1, steps + 1 if finished else steps)
+            self._wait_for_messages(capture, steps + 1, steps + 1 if finished else steps,
+                                    steps * setup.period_ns)
         finally:
             self._capture = None
         indices = None
@@ -255,15 +265,18 @@ class SupervisorNode(Node):
         self._last = (setup, capture, trial, answered)
         return trial
 
-    def _wait_for_messages(self, capture, states, commands, timeout=5.0):
+    def _wait_for_messages(self, capture, states, commands, end_ns, timeout=5.0):
+        """Until `states` states, `commands` commands and the /clock of `end_ns` have arrived."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            if len(capture.states) >= states and len(capture.commands) >= commands:
+            if (len(capture.states) >= states and len(capture.commands) >= commands
+                    and capture.clock and decode_clock(capture.clock[-1]) == end_ns):
                 return
             time.sleep(0.001)
         raise TrialError(
-            f'the recording is incomplete: {len(capture.states)}/{states} states and '
-            f'{len(capture.commands)}/{commands} commands arrived')
+            f'the recording is incomplete: {len(capture.states)}/{states} states, '
+            f'{len(capture.commands)}/{commands} commands and the /clock at the end '
+            f'({end_ns} ns) arrived')
 
     # Recording -----------------------------------------------------------------------------
 

@@ -1,8 +1,9 @@
 """The plant node (`ros2 run fjr plant`) and the ROS parameter plumbing the fjr nodes share.
 
 Publishes `/joint_states` (sensor_msgs/JointState: joint1, joint2, joint1_rotor, joint2_rotor;
-link effort = spring torque, rotor effort = applied motor torque), `/clock` (sim time) and, when
-a trial ends, `/diagnostics`; takes `[tau1, tau2]` [N·m] from `/effort_controller/commands`.
+link effort = spring torque, rotor effort = applied motor torque), `/clock` (sim time, every
+`clock_steps` control periods and at a trial's last state) and, when a trial ends,
+`/diagnostics`; takes `[tau1, tau2]` [N·m] from `/effort_controller/commands`.
 
 Lockstep (default): `~/start` publishes the state at t = 0; each valid command answering the last
 state is held, clipped to the motor band, over one control period and the next state published,
@@ -15,6 +16,8 @@ from dataclasses import asdict, fields
 import math
 import os
 import sys
+import threading
+import traceback
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -26,6 +29,7 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 import rclpy
+from rclpy.callback_groups import CallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import (
     InvalidParameterTypeException,
@@ -33,6 +37,7 @@ from rclpy.exceptions import (
     ParameterUninitializedException,
 )
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -56,6 +61,9 @@ from fjr_sim.state import JOINT_NAMES, State
 
 DISCOVERY_RANGE = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
 COMMAND_TOPIC = '/effort_controller/commands'
+# /clock every 10 control periods (100 Hz of sim time at 1 kHz), as simulators throttle it
+# (gazebo_ros: 10 Hz): a use_sim_time node's executor then wakes for a tenth of the steps.
+CLOCK_STEPS_DEFAULT = 10
 # Deep enough for a whole trial: a recorder that falls behind catches up instead of losing data.
 RELIABLE = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
 LARGEST = sys.float_info.max
@@ -128,6 +136,19 @@ def config_sections_from_parameters(node, sections, defaults, changes=()):
     return built
 
 
+def refusing_invalid(build):
+    """A set-parameters callback that refuses the changes `build(changes)` rejects, with why."""
+
+    def check(parameters):
+        try:
+            build(parameters)
+        except (ConfigError, PathError, ValueError) as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
+
+    return check
+
+
 def load_defaults(node):
     """The packaged default Config (share/fjr/config/paper.yaml), which parameters override."""
     path = default_config_path()
@@ -139,6 +160,88 @@ def ensure_localhost_discovery():
     """Keep DDS on this host unless the user chose otherwise; call before rclpy.init."""
     os.environ.setdefault(DISCOVERY_RANGE, 'LOCALHOST')
     return os.environ[DISCOVERY_RANGE]
+
+
+class _LoopOnly(CallbackGroup):
+    """Entities no executor runs: their SubscriptionLoop takes their messages."""
+
+    def can_execute(self, entity):
+        return False
+
+    def beginning_execution(self, entity):
+        return False
+
+    def ending_execution(self, entity):
+        pass
+
+
+class SubscriptionLoop:
+    """A node's per-step subscriptions, served on their own thread instead of by the executor.
+
+    rclpy's executor rebuilds its wait set from every entity of the node (a dozen parameter and
+    trigger services) and schedules each callback as a task, ~0.3 ms of CPU per message on this
+    machine. This thread waits on the per-step subscriptions alone, as rclpy.wait_for_message
+    does, and runs their callbacks under `lock`; the node's executor callbacks take `lock` too,
+    so no two callbacks of the node run at once. Stop it before the node is destroyed.
+    """
+
+    POLL_NS = 100_000_000  # longest wait before looking whether to stop [ns]
+
+    def __init__(self, node):
+        self.lock = threading.Lock()
+        self._node = node
+        self._group = _LoopOnly()
+        self._entries = []
+        self._stopping = threading.Event()
+        self._thread = None
+
+    def subscribe(self, kind, topic, callback, qos, raw=False):
+        """Subscribe `callback` to `topic`; call before start()."""
+        subscription = self._node.create_subscription(
+            kind, topic, callback, qos, callback_group=self._group, raw=raw)
+        self._entries.append((subscription, callback))
+
+    def start(self):
+        """Serve the subscriptions from now on."""
+        self._thread = threading.Thread(
+            target=self._serve, name=f'{self._node.get_name()}-subscriptions', daemon=True)
+        self._thread.start()
+
+    def stop(self):
+        """Stop serving; returns once no callback runs any more."""
+        self._stopping.set()
+        if self._thread is not None:
+            self._thread.join()
+            self._thread = None
+
+    def _serve(self):
+        context = self._node.context
+        entries = [(s.handle, s.handle.pointer, s.msg_type, s.raw, s.topic_name, callback)
+                   for s, callback in self._entries]
+        wait_set = _rclpy.WaitSet(len(entries), 0, 0, 0, 0, 0, context.handle)
+        while not self._stopping.is_set() and context.ok():
+            try:
+                wait_set.clear_entities()
+                for handle, *_ in entries:
+                    wait_set.add_subscription(handle)
+                wait_set.wait(self.POLL_NS)
+            except Exception:  # the context was shut down meanwhile (Ctrl-C)
+                if context.ok():
+                    raise
+                return
+            ready = wait_set.get_ready_entities('subscription')
+            for handle, pointer, msg_type, raw, topic, callback in entries:
+                if pointer not in ready:
+                    continue
+                taken = handle.take_message(msg_type, raw)
+                if taken is None:
+                    continue
+                with self.lock:
+                    try:
+                        callback(taken[0])
+                    except Exception:  # keep serving the other messages; say why
+                        self._node.get_logger().error(
+                            f'{topic} callback failed:\n{traceback.format_exc()}')
 
 
 def stamp_of(ns):
@@ -198,11 +301,16 @@ class PlantNode(Node):
             description='lockstep: wall time without a valid command that ends a trial [s], '
                         'range (0, inf)',
             floating_point_range=[FloatingPointRange(from_value=1e-3, to_value=LARGEST)]))
-        self.add_on_set_parameters_callback(self._check_parameters)
+        self.declare_parameter('clock_steps', CLOCK_STEPS_DEFAULT, ParameterDescriptor(
+            description='publish /clock every this many control periods, and at the last state '
+                        'of a trial (1: every step), range [1, 1000000]',
+            integer_range=[IntegerRange(from_value=1, to_value=1_000_000, step=1)]))
+        self.add_on_set_parameters_callback(refusing_invalid(self._settings))
         self._state_pub = self.create_publisher(JointState, '/joint_states', RELIABLE)
         self._clock_pub = self.create_publisher(ClockMsg, '/clock', RELIABLE)
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE)
-        self.create_subscription(Float64MultiArray, COMMAND_TOPIC, self._on_command, RELIABLE)
+        self._loop = SubscriptionLoop(self)
+        self._loop.subscribe(Float64MultiArray, COMMAND_TOPIC, self._on_command, RELIABLE)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_service(Trigger, '~/start', self._on_start)
         self.create_service(Trigger, '~/stop', self._on_stop)
@@ -215,18 +323,17 @@ class PlantNode(Node):
         self._rejected = 0
         self._message = JointState(name=list(JOINT_NAMES))
         self._reset()
+        self._loop.start()
         self.get_logger().info(
             f'plant ready: payload {self._payload:g} kg, {self._mode}, period '
             f'{self._period_ns} ns, {self._steps_total} steps per trial')
 
-    # Parameters --------------------------------------------------------------------------
+    def destroy_node(self):
+        """Stop the subscription thread, then destroy the node."""
+        self._loop.stop()
+        super().destroy_node()
 
-    def _check_parameters(self, parameters):
-        try:
-            self._settings(parameters)
-        except (ConfigError, PathError, ValueError) as error:
-            return SetParametersResult(successful=False, reason=str(error))
-        return SetParametersResult(successful=True)
+    # Parameters --------------------------------------------------------------------------
 
     def _settings(self, changes=()):
         """Validated settings from the parameters with `changes` applied."""
@@ -249,15 +356,18 @@ class PlantNode(Node):
             path = DesiredPath(sections['path'], sections['robot'])
             q, dq = path.reference(0.0)[:2]
             initial = (*q, *q, *dq, *dq)
-        return sections, float(value('payload')), State(*initial), mode, value('command_timeout')
+        return (sections, float(value('payload')), State(*initial), mode,
+                value('command_timeout'), value('clock_steps'))
 
     # Services ------------------------------------------------------------------------------
 
     def _reset(self):
-        sections, payload, x0, mode, timeout = self._settings()
+        sections, payload, x0, mode, timeout, clock_steps = self._settings()
         self._stop_timer()
         self._running = False
         self._payload, self._mode, self._timeout = payload, mode, timeout
+        self._clock_steps = clock_steps
+        self._clock_published_at = None  # step of the last /clock sent
         self._period_ns = sections['controller'].period_ns
         self._steps_total = sample_count(sections['path'].duration, self._period_ns)
         self._plant = Plant(sections['robot'], sections['motor'], sections['plant'], payload,
@@ -267,7 +377,8 @@ class PlantNode(Node):
 
     def _on_reset(self, request, response):
         try:
-            self._reset()
+            with self._loop.lock:
+                self._reset()
         except (ConfigError, PathError) as error:
             response.success, response.message = False, str(error)
             return response
@@ -275,6 +386,10 @@ class PlantNode(Node):
         return response
 
     def _on_start(self, request, response):
+        with self._loop.lock:
+            return self._start(response)
+
+    def _start(self, response):
         if self._running:
             response.success, response.message = False, 'a trial is already running'
             return response
@@ -293,9 +408,10 @@ class PlantNode(Node):
         return response
 
     def _on_stop(self, request, response):
-        was_running = self._running
-        if was_running:
-            self._finish('stopped by ~/stop', DiagnosticStatus.WARN)
+        with self._loop.lock:
+            was_running = self._running
+            if was_running:
+                self._finish('stopped by ~/stop', DiagnosticStatus.WARN)
         response.success = True
         response.message = 'stopped' if was_running else 'no trial was running'
         return response
@@ -322,7 +438,8 @@ class PlantNode(Node):
         self._step(data[0], data[1])
 
     def _on_tick(self):
-        self._step(*self._command)
+        with self._loop.lock:
+            self._step(*self._command)
 
     def _step(self, tau1, tau2):
         """One control period under the commanded torques, the next state out, runaway check."""
@@ -334,12 +451,13 @@ class PlantNode(Node):
                          DiagnosticStatus.ERROR)
 
     def _check_timeout(self):
-        if not self._running or self._mode != 'lockstep':
-            return
-        waited = (self._steady.now() - self._last_progress).nanoseconds / 1e9
-        if waited > self._timeout:
-            self._finish(f'no valid command answered step {self._plant.steps} within '
-                         f'{self._timeout:g} s', DiagnosticStatus.ERROR)
+        with self._loop.lock:
+            if not self._running or self._mode != 'lockstep':
+                return
+            waited = (self._steady.now() - self._last_progress).nanoseconds / 1e9
+            if waited > self._timeout:
+                self._finish(f'no valid command answered step {self._plant.steps} within '
+                             f'{self._timeout:g} s', DiagnosticStatus.ERROR)
 
     def _publish_state(self):
         s = self._plant.state
@@ -351,11 +469,19 @@ class PlantNode(Node):
         K = self._plant.model.K
         m.effort = [K * (s.th1 - s.q1), K * (s.th2 - s.q2), *self._applied]
         self._state_pub.publish(m)  # first: the controller answers it while /clock goes out
-        self._clock_pub.publish(ClockMsg(clock=stamp))
+        steps = self._plant.steps
+        if steps % self._clock_steps == 0 or steps == self._steps_total:
+            self._publish_clock()
+
+    def _publish_clock(self):
+        self._clock_pub.publish(ClockMsg(clock=stamp_of(self._plant.steps * self._period_ns)))
+        self._clock_published_at = self._plant.steps
 
     def _finish(self, message, level):
         self._running = False
         self._stop_timer()
+        if self._clock_published_at != self._plant.steps:
+            self._publish_clock()  # sim time ends at the trial's last state
         stamp = stamp_of(self._plant.steps * self._period_ns)
         values = {'run': self._run_id, 'steps': self._plant.steps,
                   'sim_time_s': self._plant.steps * self._period_ns / 1e9,

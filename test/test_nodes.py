@@ -23,7 +23,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from fjr_controller.trial import setup_trial, simulate
-from fjr_sim.node import COMMAND_TOPIC, ensure_localhost_discovery
+from fjr_sim.node import CLOCK_STEPS_DEFAULT, COMMAND_TOPIC, ensure_localhost_discovery
 from fjr_sim.plant import Plant
 from fjr_sim.state import JOINT_NAMES, State, joint_indices, state_from_joints
 
@@ -64,6 +64,14 @@ def wait_for_plant_and_controller(probe):
         'the plant and controller nodes did not appear')
 
 
+def clock_stamps(last_step, every, period):
+    """The /clock stamps [ns] of a trial: every `every` steps, and at its last step."""
+    steps = list(range(0, last_step + 1, every))
+    if steps[-1] != last_step:
+        steps.append(last_step)
+    return [k * period for k in steps]
+
+
 def with_method(config, method):
     """`config` with controller.method switched."""
     return replace(config, controller=replace(config.controller, method=method))
@@ -99,18 +107,20 @@ def test_lockstep_trial_over_ros_equals_the_pure_loop(ros_nodes, ros_probe, pape
     assert probe.spin_until(lambda: plant_end(diagnostics, run_id_of(message)) is not None,
                             TRIAL_TIMEOUT_S), 'the trial did not end'
     wall = time.monotonic() - start
-    assert probe.spin_until(lambda: len(states) >= n and len(commands) >= n and len(clock) >= n)
+    period = setup.period_ns
+    clocks = clock_stamps(setup.steps, CLOCK_STEPS_DEFAULT, period)
+    assert probe.spin_until(
+        lambda: len(states) >= n and len(commands) >= n and len(clock) >= len(clocks))
     status, values = plant_end(diagnostics, run_id_of(message))
     assert status.level == DiagnosticStatus.OK and status.message == 'trial finished'
     assert values['steps'] == str(setup.steps) and values['rejected_commands'] == '0'
 
     sim_states, sim_commands, reason = simulate(setup)
     assert reason == '' and len(sim_states) == n
-    assert len(states) == n and len(commands) == n and len(clock) == n
+    assert len(states) == n and len(commands) == n
     assert all(list(m.name) == list(JOINT_NAMES) for m in states)
-    period = setup.period_ns
     assert [stamp_ns(m.header.stamp) for m in states] == [k * period for k in range(n)]
-    assert [stamp_ns(c.clock) for c in clock] == [k * period for k in range(n)]
+    assert [stamp_ns(c.clock) for c in clock] == clocks
     assert states_of(states) == list(sim_states)
     assert [tuple(c.data) for c in commands] == list(sim_commands)
     # Efforts: link = spring torque K·(θ − q), rotor = the torque applied over the last period.
@@ -152,8 +162,11 @@ def test_a_trial_that_starts_past_the_runaway_limits_ends_at_once(ros_nodes, ros
 
 
 def test_free_running_mode_steps_on_a_wall_clock_timer(ros_nodes, ros_probe, pytestconfig):
-    """Mode free_running (set via /plant/set_parameters, then reset and start): states flow."""
-    ros_nodes.start('plant')
+    """Mode free_running (set via /plant/set_parameters, then reset and start): states flow.
+
+    clock_steps 3: /clock at every third step and at the step where ~/stop ended the trial.
+    """
+    ros_nodes.start('plant', 'clock_steps:=3')
     ros_nodes.start('controller')
     probe = ros_probe
     _, states = probe.collect('/joint_states', JointState)
@@ -175,11 +188,12 @@ def test_free_running_mode_steps_on_a_wall_clock_timer(ros_nodes, ros_probe, pyt
     status, values = plant_end(diagnostics, run)
     assert status.level == DiagnosticStatus.WARN and status.message == 'stopped by ~/stop'
     steps = int(values['steps'])
-    assert probe.spin_until(lambda: len(states) >= steps + 1 and len(clock) >= steps + 1)
-    assert steps >= 20, f'only {steps} steps in 1 s of free running'
     period = 1_000_000
+    clocks = clock_stamps(steps, 3, period)
+    assert probe.spin_until(lambda: len(states) >= steps + 1 and len(clock) >= len(clocks))
+    assert steps >= 20, f'only {steps} steps in 1 s of free running'
     assert [stamp_ns(m.header.stamp) for m in states] == [k * period for k in range(steps + 1)]
-    assert [stamp_ns(c.clock) for c in clock] == [k * period for k in range(steps + 1)]
+    assert [stamp_ns(c.clock) for c in clock] == clocks
     assert len(commands) > 0 and all(len(c.data) == 2 for c in commands)
     assert all(list(m.name) == list(JOINT_NAMES) for m in states)
     report(pytestconfig, f'\nfree running: {steps} steps in about 1 s of wall time')
@@ -236,6 +250,7 @@ PLANT_REFUSALS = [
     ('mode', 'bogus', 'mode'),
     ('initial_state', [0.0, 1.0], 'initial_state'),
     ('controller.rate_hz', 0.0, 'controller.rate_hz'),
+    ('clock_steps', 0, 'clock_steps'),
 ]
 CONTROLLER_REFUSALS = [
     ('controller.method', 'bogus', 'controller.method'),
