@@ -13,7 +13,8 @@ process it starts. Measured in one run, side by side (the machine may be shared)
    --repeat trials at --payload: steps per second from the first to the last /joint_states
    message of a trial, the wall time of the supervisor's whole trial (parameters, resets,
    5000 lockstep steps, decoding, evaluation) and of writing its rosbag2 recording, beside the
-   same trial in one process (fjr_controller.trial.run_trial);
+   same trial in one process (fjr_controller.trial.run_trial); and, interleaved with those, the
+   first method with the plant's clock_steps at 1 (a /clock every step) against the default;
 2. a small study through `python -m fjr_dlcc.launch_study` (three processes, as
    `bash run.sh study` starts them): one method, search of 3 trials (payload_step 2, max_payload
    2, tolerance 1, probe_steps 0), each trial timed from the plant's log lines
@@ -98,6 +99,7 @@ def cpu_seconds(pid):
 
 def timed_supervisor(node_class):
     """A `node_class` (SupervisorNode) that notes when a trial's first and last state arrive."""
+    from rclpy.parameter import Parameter
 
     class TimedSupervisor(node_class):
         first_state = last_state = 0.0
@@ -110,6 +112,9 @@ def timed_supervisor(node_class):
                 self.last_state = now
             super()._on_state(raw)
 
+        def set_plant_clock_steps(self, steps):
+            self._set(self._plant_params, [Parameter('clock_steps', value=steps)], 'clock_steps')
+
     return TimedSupervisor()
 
 
@@ -120,6 +125,7 @@ def lockstep(top, env, config_path, methods, payload, repeat):
     from rclpy.executors import SingleThreadedExecutor
 
     from fjr_dlcc.node import SupervisorNode
+    from fjr_sim.node import CLOCK_STEPS_DEFAULT
 
     config = load_config(config_path)
     common = ['--params-file', str(config_path), '-p', 'use_sim_time:=true']
@@ -142,10 +148,12 @@ def lockstep(top, env, config_path, methods, payload, repeat):
             cfg = method_config(config, m)
             node.run_trial(cfg, payload)
             run_trial(cfg, payload)
-        runs = {m: [] for m in methods}
+        every_step = f'{methods[0]}, clock_steps 1'  # beside the default /clock rate
+        runs = {m: [] for m in [*methods, every_step]}
         for i in range(repeat):
-            for m in methods:
-                cfg = method_config(config, m)
+            for m in [*methods, every_step]:
+                cfg = method_config(config, methods[0] if m == every_step else m)
+                node.set_plant_clock_steps(1 if m == every_step else CLOCK_STEPS_DEFAULT)
                 pids = [p.pid for p in processes] + [os.getpid()]
                 cpu = [cpu_seconds(pid) for pid in pids]
                 start_time = time.perf_counter()
@@ -155,7 +163,8 @@ def lockstep(top, env, config_path, methods, payload, repeat):
                 steps = len(trial.t) - 1
                 rate = steps / (node.last_state - node.first_state)
                 verdict = evaluate(trial, config.study.r_p)
-                record = TrialRecord(i, payload, 'search', trial, verdict)
+                index = i + (repeat if m == every_step else 0)  # distinct recording names
+                record = TrialRecord(index, payload, 'search', trial, verdict)
                 start_time = time.perf_counter()
                 node.record(record)
                 recording = time.perf_counter() - start_time
@@ -167,7 +176,7 @@ def lockstep(top, env, config_path, methods, payload, repeat):
                       f'recording {recording:.3f} s  in-process {local:.3f} s  CPU during the '
                       f'trial: plant {cpu[0]:.2f} s, controller {cpu[1]:.2f} s, supervisor '
                       f'{cpu[2]:.2f} s', flush=True)
-        for m in methods:
+        for m in runs:
             r = runs[m]
             fastest = min(r, key=lambda x: x[1])
             rows.append((m, max(x[0] for x in r), fastest[1], min(x[2] for x in r),

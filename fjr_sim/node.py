@@ -17,6 +17,7 @@ import math
 import os
 import sys
 import threading
+import time
 import traceback
 
 from builtin_interfaces.msg import Time
@@ -395,7 +396,7 @@ class PlantNode(Node):
             return response
         self._run_id += 1
         self._running = True
-        self._last_progress = self._steady.now()
+        self._last_progress = time.monotonic()
         response.success, response.message = True, f'run {self._run_id}'
         if self._mode == 'free_running':
             self._command = (0.0, 0.0)
@@ -431,7 +432,7 @@ class PlantNode(Node):
         if self._mode == 'free_running':
             self._command = (data[0], data[1])
             return
-        self._last_progress = self._steady.now()
+        self._last_progress = time.monotonic()
         if self._plant.steps >= self._steps_total:
             self._finish('trial finished', DiagnosticStatus.OK)
             return
@@ -454,7 +455,7 @@ class PlantNode(Node):
         with self._loop.lock:
             if not self._running or self._mode != 'lockstep':
                 return
-            waited = (self._steady.now() - self._last_progress).nanoseconds / 1e9
+            waited = time.monotonic() - self._last_progress
             if waited > self._timeout:
                 self._finish(f'no valid command answered step {self._plant.steps} within '
                              f'{self._timeout:g} s', DiagnosticStatus.ERROR)
