@@ -100,7 +100,7 @@ def config_yaml(config):
 
 
 class Capture:
-    """Serialized messages of one trial as they arrive (executor thread appends)."""
+    """Serialized messages of one trial as they arrive (the node's threads append)."""
 
     def __init__(self):
         self.states, self.commands, self.clock, self.diagnostics = [], [], [], []
@@ -156,19 +156,22 @@ class SupervisorNode(Node):
         self._loop.stop()
         super().destroy_node()
 
-    # Capture (executor thread) -----------------------------------------------------------
+    # Capture (subscription thread; /diagnostics: executor thread) -------------------------
 
     def _on_state(self, raw):
-        if self._capture is not None:
-            self._capture.states.append(raw)
+        capture = self._capture  # once: the main thread may end the trial meanwhile
+        if capture is not None:
+            capture.states.append(raw)
 
     def _on_command(self, raw):
-        if self._capture is not None:
-            self._capture.commands.append(raw)
+        capture = self._capture  # once: the main thread may end the trial meanwhile
+        if capture is not None:
+            capture.commands.append(raw)
 
     def _on_clock(self, raw):
-        if self._capture is not None:
-            self._capture.clock.append(raw)
+        capture = self._capture  # once: the main thread may end the trial meanwhile
+        if capture is not None:
+            capture.clock.append(raw)
 
     def _on_diagnostics(self, raw):
         capture = self._capture
