@@ -180,10 +180,12 @@ class SubscriptionLoop:
     """A node's per-step subscriptions, served on their own thread instead of by the executor.
 
     rclpy's executor rebuilds its wait set from every entity of the node (a dozen parameter and
-    trigger services) and schedules each callback as a task, ~0.3 ms of CPU per message on this
-    machine. This thread waits on the per-step subscriptions alone, as rclpy.wait_for_message
-    does, and runs their callbacks under `lock`; the node's executor callbacks take `lock` too,
-    so no two callbacks of the node run at once. Stop it before the node is destroyed.
+    trigger services) and schedules each callback as a task: about half of each node's CPU per
+    lockstep step here (bench/ros_speed.py, the plant: 0.50 ms per step through the executor,
+    0.28 ms with this loop). This thread waits on the per-step subscriptions alone, with rclpy's
+    own WaitSet binding as rclpy.wait_for_message does (rclpy pinned in requirements.txt), and
+    runs their callbacks under `lock`; the node's executor callbacks take `lock` too, so no two
+    callbacks of the node run at once. Stop it before the node is destroyed.
     """
 
     POLL_NS = 100_000_000  # longest wait before looking whether to stop [ns]
