@@ -28,6 +28,13 @@ def start_node_with_loop(probe, callback):
     return node, loop, executor, spinner
 
 
+def connected_publisher(probe):
+    """A probe publisher on /loop_test, matched with the node's subscription."""
+    publisher = probe.publisher('/loop_test', Float64MultiArray)
+    assert probe.spin_until(lambda: publisher.get_subscription_count() == 1)
+    return publisher
+
+
 def stop_node(node, loop, executor, spinner):
     """Stop spinning, stop the loop, destroy the node (the order the fjr nodes use)."""
     executor.shutdown()
@@ -46,8 +53,7 @@ def test_messages_reach_the_callback_in_order_on_the_loop_thread_only(ros_probe)
 
     parts = start_node_with_loop(ros_probe, on_message)
     try:
-        publisher = ros_probe.publisher('/loop_test', Float64MultiArray)
-        assert ros_probe.spin_until(lambda: publisher.get_subscription_count() == 1)
+        publisher = connected_publisher(ros_probe)
         for k in range(200):
             publisher.publish(Float64MultiArray(data=[float(k)]))
         assert ros_probe.spin_until(lambda: len(seen) >= 200)
@@ -69,8 +75,7 @@ def test_a_failing_callback_is_logged_and_the_loop_keeps_serving(ros_probe, capf
 
     parts = start_node_with_loop(ros_probe, on_message)
     try:
-        publisher = ros_probe.publisher('/loop_test', Float64MultiArray)
-        assert ros_probe.spin_until(lambda: publisher.get_subscription_count() == 1)
+        publisher = connected_publisher(ros_probe)
         for k in range(3):
             publisher.publish(Float64MultiArray(data=[float(k)]))
         assert ros_probe.spin_until(lambda: len(seen) >= 2)
@@ -87,8 +92,7 @@ def test_the_loop_holds_its_lock_while_a_callback_runs(ros_probe):
     parts = start_node_with_loop(ros_probe, lambda msg: seen.append(msg.data[0]))
     loop = parts[1]
     try:
-        publisher = ros_probe.publisher('/loop_test', Float64MultiArray)
-        assert ros_probe.spin_until(lambda: publisher.get_subscription_count() == 1)
+        publisher = connected_publisher(ros_probe)
         with loop.lock:
             publisher.publish(Float64MultiArray(data=[1.0]))
             ros_probe.spin_for(0.3)
