@@ -35,6 +35,13 @@ def connected_publisher(probe):
     return publisher
 
 
+def publish_counting(probe, count):
+    """Publish 0.0, 1.0, … (count values) on /loop_test once the node's subscription matched."""
+    publisher = connected_publisher(probe)
+    for k in range(count):
+        publisher.publish(Float64MultiArray(data=[float(k)]))
+
+
 def stop_node(node, loop, executor, spinner):
     """Stop spinning, stop the loop, destroy the node (the order the fjr nodes use)."""
     executor.shutdown()
@@ -53,9 +60,7 @@ def test_messages_reach_the_callback_in_order_on_the_loop_thread_only(ros_probe)
 
     parts = start_node_with_loop(ros_probe, on_message)
     try:
-        publisher = connected_publisher(ros_probe)
-        for k in range(200):
-            publisher.publish(Float64MultiArray(data=[float(k)]))
+        publish_counting(ros_probe, 200)
         assert ros_probe.spin_until(lambda: len(seen) >= 200)
         ros_probe.spin_for(0.2)
     finally:
@@ -75,9 +80,7 @@ def test_a_failing_callback_is_logged_and_the_loop_keeps_serving(ros_probe, capf
 
     parts = start_node_with_loop(ros_probe, on_message)
     try:
-        publisher = connected_publisher(ros_probe)
-        for k in range(3):
-            publisher.publish(Float64MultiArray(data=[float(k)]))
+        publish_counting(ros_probe, 3)
         assert ros_probe.spin_until(lambda: len(seen) >= 2)
     finally:
         stop_node(*parts)
