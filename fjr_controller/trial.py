@@ -29,9 +29,11 @@ from fjr_sim.params import ConfigError, load_config
 from fjr_sim.path import DesiredPath, PathError
 from fjr_sim.plant import Plant, divergence_reason
 from fjr_sim.state import STATE_NAMES
+from fjr_sim.truth import draw_config, true_robot
 
 CSV_COLUMNS = ('t', *STATE_NAMES, 'tau1_cmd', 'tau2_cmd', 'tau1', 'tau2', 'tip_x', 'tip_y',
-               'tip_x_d', 'tip_y_d', 'tip_error', 'utilization')
+               'tip_x_d', 'tip_y_d', 'tip_error', 'utilization',
+               *(f'{name}_measured' for name in STATE_NAMES))
 
 
 @functools.lru_cache(maxsize=8)
@@ -48,6 +50,7 @@ class TrialSetup(NamedTuple):
     config: object  # fjr_sim.params.Config
     payload: float  # true payload [kg]
     model_payload: float  # payload in the controller's model [kg]
+    true_robot: object  # the Robot the plant simulates (fjr_sim.truth)
     gains: tuple
     reference: CachedReference
     law: object  # fjr_controller.laws law
@@ -66,29 +69,43 @@ def setup_trial(config, payload):
     gains = resolve_gains(spec)
     law = make_law(spec.method, model, reference, gains)
     x0 = initial_state(spec.method, spec.initial_state, model, reference(0.0))
-    return TrialSetup(config, float(payload), float(model_payload), gains, reference, law,
+    return TrialSetup(config, float(payload), float(model_payload),
+                      true_robot(config.robot, config.plant_error), gains, reference, law,
                       tuple(x0), period_ns, sample_count(config.path.duration, period_ns))
 
 
-def simulate(setup):
-    """Run the lockstep loop; returns (states, commands, reason), reason '' unless it diverged.
+class Samples(NamedTuple):
+    """What the lockstep loop records at every sample it reached."""
 
-    At each sample k: record the state, stop if it ran away, compute the command, stop if it is
-    not finite, and (k < N) hold it, clipped to the motor band, over one period.
+    states: list  # true states
+    commands: list  # commanded torques [N·m]
+    reason: str  # '' unless the trial diverged
+    measured: list  # what the sensors gave the controller
+
+
+def simulate(setup):
+    """Run the lockstep loop; returns its Samples.
+
+    At each sample k: record the true state and what the sensors give, stop if it ran away,
+    compute the command from the measurement, stop if it is not finite, and (k < N) hold it,
+    clipped to the motor band, over one period.
     """
     c = setup.config
-    plant = Plant(c.robot, c.motor, c.plant, setup.payload, setup.period_ns, setup.x0)
+    plant = Plant(setup.true_robot, c.motor, c.plant, setup.payload, setup.period_ns, setup.x0,
+                  c.sensing)
     torque = setup.law.torque
-    states, commands = [], []
+    states, measured, commands = [], [], []
     reason = ''
     for k in range(setup.steps + 1):
         t = sample_time(k, setup.period_ns)
         states.append(plant.state)
+        seen = plant.measurement()
+        measured.append(seen)
         reason = plant.runaway()
         if reason:
             commands.append((math.nan, math.nan))
             break
-        tau1, tau2 = torque(t, plant.state)
+        tau1, tau2 = torque(t, seen)
         commands.append((tau1, tau2))
         if not (math.isfinite(tau1) and math.isfinite(tau2)):
             reason = f'the commanded torque is not finite ({tau1!r}, {tau2!r})'
@@ -97,7 +114,7 @@ def simulate(setup):
             plant.step(tau1, tau2)
     if reason:
         reason = divergence_reason(sample_time(len(states) - 1, setup.period_ns), reason)
-    return states, commands, reason
+    return Samples(states, commands, reason, measured)
 
 
 @dataclass
@@ -109,7 +126,8 @@ class Trial:
     model_payload: float  # [kg]
     gains: tuple
     t: np.ndarray  # (n,) [s]
-    state: np.ndarray  # (n, 8) fjr_sim.state layout
+    state: np.ndarray  # (n, 8) true state, fjr_sim.state layout
+    measured: np.ndarray  # (n, 8) what the controller saw (fjr_sim.sensing)
     tau_cmd: np.ndarray  # (n, 2) commanded [N·m]
     tau: np.ndarray  # (n, 2) applied, after the motor band [N·m]
     tip: np.ndarray  # (n, 2) [m]
@@ -147,13 +165,18 @@ class Trial:
     def rows(self):
         """CSV rows in CSV_COLUMNS order."""
         return np.column_stack((self.t, self.state, self.tau_cmd, self.tau, self.tip, self.tip_d,
-                                self.tip_error, self.utilization))
+                                self.tip_error, self.utilization, self.measured))
 
 
-def evaluate_samples(setup, states, commands, reason=''):
-    """The Trial of recorded states (n × 8) and commands (n × 2) of a trial set up by `setup`."""
+def evaluate_samples(setup, states, commands, reason='', measured=None):
+    """The Trial of recorded true states (n × 8) and commands (n × 2) of a trial set up by `setup`.
+
+    `measured` (n × 8) is what the controller saw; None: the true states (exact sensing). The
+    verdict uses the true states: the true tip for accuracy, the true rotor speeds for the band.
+    """
     config = setup.config
     state = np.asarray(states, dtype=float).reshape(-1, len(STATE_NAMES))
+    seen = state if measured is None else np.asarray(measured, dtype=float).reshape(state.shape)
     tau_cmd = np.asarray(commands, dtype=float).reshape(-1, 2)
     n = len(state)
     t = np.array([sample_time(k, setup.period_ns) for k in range(n)])
@@ -173,15 +196,16 @@ def evaluate_samples(setup, states, commands, reason=''):
     tip_d = np.array([path.tip(ti) for ti in t])
     tip_error = np.hypot(tip[:, 0] - tip_d[:, 0], tip[:, 1] - tip_d[:, 1])
     return Trial(config.controller.method, setup.payload, setup.model_payload, setup.gains, t,
-                 state, tau_cmd, tau, tip, tip_d, tip_error, joint_utilization, reason,
+                 state, seen, tau_cmd, tau, tip, tip_d, tip_error, joint_utilization, reason,
                  complete=(n == setup.steps + 1 and not reason))
 
 
 def run_trial(config, payload):
     """Run `config.controller` with `payload` [kg] along the path; returns the Trial."""
     setup = setup_trial(config, payload)
-    states, commands, reason = simulate(setup)
-    return evaluate_samples(setup, states, commands, reason)
+    states, commands, reason, measured = simulate(setup)
+    return evaluate_samples(setup, states, commands, reason,
+                            None if config.sensing.exact else measured)
 
 
 def write_csv(trial, path):

@@ -15,7 +15,11 @@ from fjr_sim.params import ConfigError
 
 
 class ArmModel:
-    """Constant description of the arm carrying `payload` [kg] at the tip (mt = m_ee + payload)."""
+    """Constant description of the arm carrying `payload` [kg] at the tip (mt = m_ee + payload).
+
+    The payload is a rigid body centred on the tip with inertia payload·ρ² about it
+    (ρ = robot.payload_gyration): it turns with link 2, so it adds to I2.
+    """
 
     __slots__ = ('Jr', 'K', 'a', 'b', 'd', 'mt', 'payload', 'robot')
 
@@ -28,10 +32,11 @@ class ArmModel:
         self.robot = robot
         self.payload = float(payload)
         self.mt = mt
-        self.a = (r.m1 * r.lc1 ** 2 + r.I1 + r.I2 + r.m2 * (r.l1 ** 2 + r.lc2 ** 2)
+        i2 = r.I2 + payload * r.payload_gyration ** 2
+        self.a = (r.m1 * r.lc1 ** 2 + r.I1 + i2 + r.m2 * (r.l1 ** 2 + r.lc2 ** 2)
                   + mt * (r.l1 ** 2 + r.l2 ** 2))
         self.b = r.l1 * (r.m2 * r.lc2 + mt * r.l2)
-        self.d = r.I2 + r.m2 * r.lc2 ** 2 + mt * r.l2 ** 2
+        self.d = i2 + r.m2 * r.lc2 ** 2 + mt * r.l2 ** 2
         self.K = r.K
         self.Jr = r.Jr
 

@@ -132,11 +132,96 @@ class Robot:
     Jr: float = number('rotor inertia reflected to the link side, both joints [kg·m²]',
                        **POSITIVE)
     K: float = number('joint stiffness, both joints [N·m/rad]', **POSITIVE)
+    payload_gyration: float = number(
+        "payload's radius of gyration about the tip: its inertia is payload·ρ² [m]", 0.0,
+        **NON_NEGATIVE)
 
     def __post_init__(self):
         _validate_fields(self, 'robot')
         check_range('robot.lc1', self.lc1, 0.0, self.l1)
         check_range('robot.lc2', self.lc2, 0.0, self.l2)
+
+
+# The Robot fields in which the true plant may differ from the controller's model.
+UNCERTAIN = ('K', 'Jr', 'm1', 'm2', 'lc1', 'lc2', 'I1', 'I2')
+
+
+def _relative_error(name):
+    return number(f'true {name} over the model\'s, minus 1 [-]', 0.0, -1.0, lo_open=True)
+
+
+def _half_width(name):
+    return number(f'half-width of the uniform draw of the relative error of {name} [-]', 0.0,
+                  0.0, 1.0, hi_open=True)
+
+
+@dataclass(frozen=True)
+class PlantError:
+    """The true plant's relative errors against the model `robot`: true K = (1 + K)·robot.K."""
+
+    K: float = _relative_error('K')
+    Jr: float = _relative_error('Jr')
+    m1: float = _relative_error('m1')
+    m2: float = _relative_error('m2')
+    lc1: float = _relative_error('lc1')
+    lc2: float = _relative_error('lc2')
+    I1: float = _relative_error('I1')
+    I2: float = _relative_error('I2')
+
+    def __post_init__(self):
+        _validate_fields(self, 'plant_error')
+
+    @property
+    def exact(self):
+        """The true plant is the model."""
+        return all(getattr(self, name) == 0.0 for name in UNCERTAIN)
+
+
+SEED = {'lo': 0, 'hi': 2 ** 63 - 1, 'integer': True}
+
+
+@dataclass(frozen=True)
+class Sensing:
+    """What the plant's sensors give the controller: delayed, noisy, quantized states."""
+
+    delay_steps: int = number('control periods between a measurement and its use [-]', 0, 0,
+                              1_000_000, integer=True)
+    position_noise: float = number('standard deviation of the angle noise, links and rotors '
+                                   '[rad]', 0.0, **NON_NEGATIVE)
+    velocity_noise: float = number('standard deviation of the speed noise, links and rotors '
+                                   '[rad/s]', 0.0, **NON_NEGATIVE)
+    encoder_resolution: float = number('measured angles are rounded to this step; 0: not '
+                                       'quantized [rad]', 0.0, **NON_NEGATIVE)
+    seed: int = number('seed of the noise stream [-]', 0, **SEED)
+
+    def __post_init__(self):
+        _validate_fields(self, 'sensing')
+
+    @property
+    def exact(self):
+        """The controller sees the true state at once."""
+        return (self.delay_steps == 0 and self.position_noise == 0.0
+                and self.velocity_noise == 0.0 and self.encoder_resolution == 0.0)
+
+
+@dataclass(frozen=True)
+class Robust:
+    """Monte Carlo over true plants and noise streams: the robust DLCC is the worst draw's."""
+
+    draws: int = number('number of drawn true plants; 0: no robust study [-]', 0, 0, 1_000_000,
+                        integer=True)
+    seed: int = number('seed of the draws [-]', 0, **SEED)
+    K: float = _half_width('K')
+    Jr: float = _half_width('Jr')
+    m1: float = _half_width('m1')
+    m2: float = _half_width('m2')
+    lc1: float = _half_width('lc1')
+    lc2: float = _half_width('lc2')
+    I1: float = _half_width('I1')
+    I2: float = _half_width('I2')
+
+    def __post_init__(self):
+        _validate_fields(self, 'robust')
 
 
 @dataclass(frozen=True)
@@ -240,6 +325,9 @@ class StudySpec:
 
     def __post_init__(self):
         _validate_fields(self, 'study')
+        repeated = sorted({m for m in self.methods if self.methods.count(m) > 1})
+        if repeated:
+            raise ConfigError(f'study.methods lists {", ".join(repeated)} more than once')
         if not self.name or not self.name.replace('_', '').replace('-', '').isalnum():
             raise ConfigError(
                 f'study.name = {self.name!r} must be letters, digits, "-" or "_" (a folder name)')
@@ -257,6 +345,12 @@ class Config:
     controller: ControllerSpec = field(default_factory=ControllerSpec)
     plant: PlantSpec = field(default_factory=PlantSpec)
     study: StudySpec = field(default_factory=StudySpec)
+    plant_error: PlantError = field(default_factory=PlantError)
+    sensing: Sensing = field(default_factory=Sensing)
+    robust: Robust = field(default_factory=Robust)
+
+    def __post_init__(self):
+        check_truth(self.robot, self.plant_error, self.robust)
 
     def to_dict(self):
         """Plain nested dict (lists for tuples), as in the YAML file."""
@@ -269,8 +363,30 @@ class Config:
         return plain(asdict(self))
 
 
+def check_truth(robot, plant_error, robust):
+    """Refuse errors and half-widths that could make a true parameter impossible.
+
+    Every drawn relative error lies in plant_error ± robust: 1 + that must stay positive (a
+    stiffness, inertia or mass that keeps its sign) and a true centre of mass within its link.
+    """
+    for name in UNCERTAIN:
+        centre, half = getattr(plant_error, name), getattr(robust, name)
+        if 1.0 + centre - half <= 0.0:
+            raise ConfigError(
+                f'plant_error.{name} = {centre:g} with robust.{name} = {half:g} allows a true '
+                f'{name} of {1.0 + centre - half:g}·robot.{name}: robust.{name} must be below '
+                f'1 + plant_error.{name} = {1.0 + centre:g}')
+    for name, length in (('lc1', robot.l1), ('lc2', robot.l2)):
+        largest = (1.0 + getattr(plant_error, name) + getattr(robust, name)) * getattr(robot, name)
+        if largest > length:
+            raise ConfigError(
+                f'plant_error.{name} and robust.{name} allow a true {name} of {largest:g} m, '
+                f'beyond the link length {length:g} m')
+
+
 SECTIONS = {'robot': Robot, 'motor': Motor, 'path': PathSpec, 'controller': ControllerSpec,
-            'plant': PlantSpec, 'study': StudySpec}
+            'plant': PlantSpec, 'study': StudySpec, 'plant_error': PlantError,
+            'sensing': Sensing, 'robust': Robust}
 REQUIRED_SECTIONS = ('robot', 'motor', 'path')
 
 

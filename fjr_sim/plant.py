@@ -1,6 +1,7 @@
-"""The simulated plant: true arm model, motor band, zero-order hold over the control period.
+"""The simulated plant: true arm model, motor band, zero-order hold, and its sensors.
 
-Both the pure trial loop and the ROS plant node step this object, so they integrate identically.
+Both the pure trial loop and the ROS plant node step this object, so they integrate and measure
+identically.
 """
 
 import math
@@ -8,22 +9,30 @@ import math
 from fjr_sim.dynamics import ArmModel
 from fjr_sim.integrate import advance
 from fjr_sim.motor import apply_band
+from fjr_sim.params import Sensing
+from fjr_sim.sensing import Sensor
 from fjr_sim.state import State
 
 
 class Plant:
     """The arm carrying `payload` [kg], advanced one control period (`period_ns` [ns]) per step.
 
-    `robot`, `motor` and `spec` are the Robot, Motor and PlantSpec of fjr_sim.params.
+    `robot` (the true arm, fjr_sim.truth), `motor`, `spec` and `sensing` are the Robot, Motor,
+    PlantSpec and Sensing of fjr_sim.params.
     """
 
-    def __init__(self, robot, motor, spec, payload, period_ns, x0):
+    def __init__(self, robot, motor, spec, payload, period_ns, x0, sensing=Sensing()):
         self.model = ArmModel(robot, payload)
         self.motor = motor
         self.spec = spec
         self.period = period_ns / 1e9
         self.state = State(*x0)
         self.steps = 0
+        self.sensor = Sensor(sensing)
+
+    def measurement(self):
+        """What the sensors give the controller at the current step (fjr_sim.sensing)."""
+        return self.sensor.measure(self.steps, self.state)
 
     def applied_torque(self, tau1, tau2):
         """Torques [N·m] the motors give for commanded ones at the current rotor speeds."""

@@ -32,7 +32,8 @@ def make_trial(payload, tau_cmd, rotor_speeds=((0.0, 0.0),) * 3, tip_error=(0.0,
     tau_cmd = np.array(tau_cmd, dtype=float)
     tip_d = np.zeros((n, 2))
     return Trial(method='link_fl', payload=payload, model_payload=payload, gains=(),
-                 t=np.array(T[:n]), state=state, tau_cmd=tau_cmd, tau=tau_cmd.copy(),
+                 t=np.array(T[:n]), state=state, measured=state, tau_cmd=tau_cmd,
+                 tau=tau_cmd.copy(),
                  tip=tip_d.copy(), tip_d=tip_d, tip_error=np.array(tip_error, dtype=float),
                  joint_utilization=np.zeros((n, 2)), reason=reason, complete=complete)
 

@@ -20,8 +20,11 @@ from fjr_sim.params import (
     ControllerSpec,
     Motor,
     PathSpec,
+    PlantError,
     PlantSpec,
     Robot,
+    Robust,
+    Sensing,
     StudySpec,
     config_from_dict,
     load_config,
@@ -29,7 +32,9 @@ from fjr_sim.params import (
 
 REPO = Path(__file__).resolve().parent.parent
 SECTION_CLASSES = {'robot': Robot, 'motor': Motor, 'path': PathSpec, 'controller': ControllerSpec,
-                   'plant': PlantSpec, 'study': StudySpec}
+                   'plant': PlantSpec, 'study': StudySpec, 'plant_error': PlantError,
+                   'sensing': Sensing, 'robust': Robust}
+UNCERTAIN = ('K', 'Jr', 'm1', 'm2', 'lc1', 'lc2', 'I1', 'I2')
 NAN, INF = math.nan, math.inf
 
 # Values each field must refuse because of its meaning (the paper robot has l1 = l2 = 1 m, study
@@ -38,7 +43,7 @@ INVALID = {
     'robot': {
         'l1': [0.0, -1.0], 'l2': [0.0, -1.0], 'm1': [-1.0], 'm2': [-0.1],
         'lc1': [-0.1, 1.01], 'lc2': [-0.1, 1.5], 'I1': [-1.0], 'I2': [-1e-3], 'm_ee': [-0.5],
-        'Jr': [0.0, -3.0], 'K': [0.0, -20.0],
+        'Jr': [0.0, -3.0], 'K': [0.0, -20.0], 'payload_gyration': [-0.01],
     },
     'motor': {'tau_stall': [0.0, -0.424], 'w_noload': [0.0, -1.0]},
     'path': {
@@ -57,10 +62,18 @@ INVALID = {
         'runaway_speed': [0.0, -1.0],
     },
     'study': {
-        'name': ['', 'a b', 'x/y', '../up'], 'methods': [(), ('pid',), ('link_fl', 'x')],
+        'name': ['', 'a b', 'x/y', '../up'],
+        'methods': [(), ('pid',), ('link_fl', 'x'), ('link_fl', 'joint_fl', 'link_fl')],
         'r_p': [0.0, -0.0079], 'tolerance': [0.0, -0.005], 'payload_step': [0.001, 0.0],
         'max_payload': [0.1, 0.0], 'probe_steps': [-1, 101, 1.5], 'm_ref': [0.0, -1.0],
     },
+    # A relative error of −1 or below would make the true parameter zero or negative.
+    'plant_error': {name: [-1.0, -1.5] for name in UNCERTAIN},
+    'sensing': {'delay_steps': [-1, 1.5, 1_000_001], 'position_noise': [-1e-3],
+                'velocity_noise': [-0.1], 'encoder_resolution': [-1e-4], 'seed': [-1, 2 ** 63]},
+    # A half-width of 1 or more could draw a mass or stiffness of zero or below.
+    'robust': {'draws': [-1, 0.5], 'seed': [-1, 1.5],
+               **{name: [-0.1, 1.0, 1.5] for name in UNCERTAIN}},
 }
 
 # Values of the wrong type for every field, by its annotation.
@@ -228,3 +241,24 @@ def test_version_matches_package_xml():
     """fjr_sim.__version__ is package.xml's <version> (setup.py reads the same field)."""
     version = ET.parse(REPO / 'package.xml').getroot().findtext('version')
     assert version and fjr_sim.__version__ == version
+
+
+@pytest.mark.parametrize(('name', 'centre', 'half'), [
+    ('K', -0.2, 0.8), ('Jr', -0.5, 0.5), ('m1', -0.9, 0.2), ('I2', -0.3, 0.7)])
+def test_a_half_width_that_reaches_a_nonpositive_parameter_is_refused(paper_config, name, centre,
+                                                                      half):
+    """plant_error.p − robust.p ≤ −1 would draw (1 + e)·p ≤ 0: refused naming robust.p.
+
+    Reference: 1 + centre − half ≤ 0 for every case above, by hand.
+    """
+    with pytest.raises(ConfigError, match=rf'robust\.{name}') as error:
+        replace(paper_config, plant_error=PlantError(**{name: centre}),
+                robust=Robust(**{name: half}))
+    assert f'plant_error.{name}' in str(error.value)
+
+
+def test_a_centre_of_mass_drawn_beyond_its_link_is_refused(paper_config):
+    """lc1 = 0.5 m on a 1 m link: (1 + 0.6 + 0.5)·0.5 m = 1.05 m > l1 is refused, 1.0 m is not."""
+    with pytest.raises(ConfigError, match=r'lc1 of 1\.05 m, beyond the link length 1 m'):
+        replace(paper_config, plant_error=PlantError(lc1=0.6), robust=Robust(lc1=0.5))
+    replace(paper_config, plant_error=PlantError(lc1=0.5), robust=Robust(lc1=0.5))

@@ -26,7 +26,8 @@ from fjr_sim.integrate import advance
 
 REPO = Path(__file__).resolve().parent.parent
 HEADER = ('t,q1,q2,th1,th2,dq1,dq2,dth1,dth2,tau1_cmd,tau2_cmd,tau1,tau2,tip_x,tip_y,'
-          'tip_x_d,tip_y_d,tip_error,utilization')
+          'tip_x_d,tip_y_d,tip_error,utilization,q1_measured,q2_measured,th1_measured,'
+          'th2_measured,dq1_measured,dq2_measured,dth1_measured,dth2_measured')
 BASE_ARGS = ['--config', 'config/paper.yaml', '--method', 'link_fl', '--payload', '1.0']
 
 
@@ -79,7 +80,7 @@ def test_cli_writes_every_control_sample(cli_run, paper_config):
     assert code == 0, stderr
     header, rows = read_csv(path)
     assert header == HEADER
-    assert rows.shape == (5001, 19)
+    assert rows.shape == (5001, 27)
     assert_array_equal(rows[:, 0], np.arange(5001) / 1000.0)
     trial = run_trial(with_controller(paper_config, method='link_fl'), 1.0)
     assert_array_equal(rows, trial.rows())
@@ -255,7 +256,7 @@ def clipped_setup(paper_config):
     cfg = with_controller(paper_config, method='link_fl', model_knows_payload=False,
                           model_payload=1.9)
     setup = setup_trial(cfg, 2.0)
-    states, commands, reason = simulate(setup)
+    states, commands, reason, _ = simulate(setup)
     return setup, states, evaluate_samples(setup, states, commands, reason)
 
 
