@@ -12,7 +12,10 @@ import argparse
 import csv
 from dataclasses import dataclass, replace
 import functools
+import io
 import math
+import os
+from pathlib import Path
 import sys
 from typing import NamedTuple
 
@@ -22,6 +25,7 @@ from fjr_controller.gains import resolve_gains
 from fjr_controller.initial_state import initial_state
 from fjr_controller.laws import make_law
 from fjr_controller.reference import CachedReference
+from fjr_sim import files
 from fjr_sim.clock import sample_count, sample_time
 from fjr_sim.dynamics import ArmModel
 from fjr_sim.motor import torque_band
@@ -209,12 +213,13 @@ def run_trial(config, payload):
 
 
 def write_csv(trial, path):
-    """Write the trial's time series with the header CSV_COLUMNS."""
-    with open(path, 'w', newline='') as f:
-        writer = csv.writer(f)
-        writer.writerow(CSV_COLUMNS)
-        for row in trial.rows():
-            writer.writerow([repr(float(v)) for v in row])
+    """Write the trial's time series with the header CSV_COLUMNS (atomically)."""
+    text = io.StringIO(newline='')
+    writer = csv.writer(text)
+    writer.writerow(CSV_COLUMNS)
+    for row in trial.rows():
+        writer.writerow([repr(float(v)) for v in row])
+    files.write_text(path, text.getvalue())
 
 
 def floats(text):
@@ -229,7 +234,7 @@ def floats(text):
     return values
 
 
-NUMBER_LIST_OPTIONS = ('--poles', '--gains', '--sweep-poles')
+NUMBER_LIST_OPTIONS = ('--poles', '--gains', '--sweep-poles', '--optimize-poles')
 
 
 def attach_number_lists(argv):
@@ -266,6 +271,28 @@ def apply_overrides(config, args):
     return replace(config, controller=replace(config.controller, **changes))
 
 
+def add_truth_options(parser):
+    """The options of the true plant shared by the trial and study commands."""
+    parser.add_argument('--draw', type=int,
+                        help='run on robust draw N of the config (its true plant and noise seed)')
+
+
+def apply_truth(config, args):
+    """Config of robust draw `args.draw` (fjr_sim.truth.draw_config), else `config`."""
+    if args.draw is None:
+        return config
+    return draw_config(config, args.draw)
+
+
+def check_output_file(path):
+    """Refuse an output file whose folder does not exist or cannot be written, naming it."""
+    folder = Path(path).resolve().parent
+    if not folder.is_dir():
+        raise OSError(f'--out {path}: the folder {folder} does not exist')
+    if not os.access(folder, os.W_OK):
+        raise OSError(f'--out {path}: the folder {folder} is not writable')
+
+
 def add_controller_options(parser):
     """The controller options shared by the trial and study commands."""
     parser.add_argument('--method', help='link_fl | rotor_fl | joint_fl | feedforward')
@@ -282,14 +309,17 @@ def main(argv=None):
     """Command line: run one trial, write its CSV, print its summary."""
     parser = argparse.ArgumentParser(prog='python -m fjr_controller.trial', description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument('--config', required=True,
-                        help='ROS 2 parameters YAML (config/paper.yaml)')
+    parser.add_argument('--config', required=True, action='append',
+                        help='ROS 2 parameters YAML (config/paper.yaml); again: overrides')
     parser.add_argument('--payload', type=float, required=True, help='true payload [kg]')
     parser.add_argument('--out', help='CSV of every control sample')
     add_controller_options(parser)
+    add_truth_options(parser)
     args = parser.parse_args(attach_number_lists(argv))
     try:
-        config = apply_overrides(load_config(args.config), args)
+        if args.out:
+            check_output_file(args.out)
+        config = apply_truth(apply_overrides(load_config(*args.config), args), args)
         trial = run_trial(config, args.payload)
     except (ConfigError, PathError, OSError) as error:
         print(f'error: {error}', file=sys.stderr)

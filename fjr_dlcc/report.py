@@ -1,4 +1,4 @@
-"""The DLCC study report: report.md with its plots, and the pole-sweep report.
+"""The DLCC study report: report.md with its plots.
 
 `write_report(summary, results, out)` writes out/report.md and beside it, per method:
 
@@ -11,7 +11,7 @@
     <method>_constraints.png  max tip error and max utilization of every trial against payload
 
 and dlcc_by_method.png (search, coefficient method and the paper's figures side by side).
-`write_sweep_report(sweep, out)` writes out/sweep.md and out/sweep_dlcc_vs_pole.png.
+With robust draws, report.md also gets the robust section (fjr_dlcc.robust_report).
 Every number in the markdown comes from the summary; the plots come from the recorded trials.
 """
 
@@ -25,57 +25,24 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt
 import numpy as np
 
+from fjr_dlcc.report_format import (
+    DASH,
+    coef,
+    image,
+    kg,
+    number,
+    percent,
+    save,
+    table,
+)
+from fjr_dlcc.robust_report import robust_section
+from fjr_sim import files
+from fjr_sim.params import UNCERTAIN
 from fjr_sim.state import STATE_NAMES
 
-DPI = 100
 PASS_COLOR, FAIL_COLOR = 'tab:green', 'tab:red'
 DLCC_COLOR, FAILURE_COLOR = 'tab:blue', 'tab:red'
-METHOD_COLORS = {'link_fl': 'tab:blue', 'rotor_fl': 'tab:orange', 'joint_fl': 'tab:green',
-                 'feedforward': 'tab:red'}
 ROTOR_SPEEDS = [STATE_NAMES.index('dth1'), STATE_NAMES.index('dth2')]
-DASH = '—'
-
-
-# ---------------------------------------------------------------------------------------------
-# Markdown helpers
-
-
-def _table(headers, rows, align):
-    """A pipe table padded so that it also reads as a table in a terminal.
-
-    `align` is one letter per column: 'l' (text) or 'r' (numbers).
-    """
-    cells = [[str(c) for c in row] for row in rows]
-    widths = [max(len(h), *(len(r[i]) for r in cells)) if cells else len(h)
-              for i, h in enumerate(headers)]
-
-    def line(values):
-        padded = [v.ljust(w) if a == 'l' else v.rjust(w)
-                  for v, w, a in zip(values, widths, align)]
-        return '| ' + ' | '.join(padded) + ' |'
-
-    rule = '|' + '|'.join(('-' * (w + 1) + ':') if a == 'r' else ('-' * (w + 2))
-                          for w, a in zip(widths, align)) + '|'
-    return [line(headers), rule, *(line(r) for r in cells)]
-
-
-def _kg(value, digits=3):
-    return DASH if value is None else f'{value:.{digits}f}'
-
-
-def _percent(value):
-    return DASH if value is None else f'{100.0 * value:+.1f} %'
-
-
-def _number(value, fmt='.4g'):
-    return DASH if value is None else format(value, fmt)
-
-
-def _coef(value):
-    """A load coefficient: None (no bound) is ∞; large ones in scientific notation."""
-    if value is None:
-        return '∞'
-    return f'{value:.3e}' if abs(value) >= 1e4 else f'{value:.4f}'
 
 
 def _margin(search_entry):
@@ -115,12 +82,6 @@ def _polynomial(coefficients, unit='m'):
 
 # ---------------------------------------------------------------------------------------------
 # Plots
-
-
-def _save(fig, path):
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
-    return path
 
 
 def _magnification(deviation, scale):
@@ -235,7 +196,7 @@ def plot_path(result, r_p, path):
     ax_err.grid(alpha=0.3)
     fig.suptitle(f'{result.method}: desired and actual tip path', fontsize=12)
     fig.subplots_adjust(left=0.06, right=0.99, bottom=0.11, top=0.87, wspace=0.15)
-    _save(fig, path)
+    save(fig, path)
     return gain
 
 
@@ -299,7 +260,7 @@ def plot_torque(result, motor, no_load, path):
     width = fig.get_figwidth()
     fig.subplots_adjust(left=0.85 / width, right=1.0 - 0.15 / width, bottom=0.09, top=0.82,
                         wspace=0.08, hspace=0.12)
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def _scatter_constraint(ax, payloads, values, holds, passed, limit, limit_label, log=False):
@@ -377,7 +338,7 @@ def plot_constraints(result, entry, r_p, path):
     fig.suptitle(f'{result.method}: every trial of the search and the coefficient method',
                  fontsize=12)
     fig.subplots_adjust(left=0.06, right=0.99, bottom=0.27, top=0.86, wspace=0.15)
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def plot_dlcc_by_method(summary, path):
@@ -404,7 +365,7 @@ def plot_dlcc_by_method(summary, path):
     ax.grid(axis='y', alpha=0.3)
     ax.margins(y=0.15)
     fig.subplots_adjust(left=0.09, right=0.98, bottom=0.08, top=0.92)
-    return _save(fig, path)
+    return save(fig, path)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -417,10 +378,10 @@ def _dlcc_table(summary):
     rows = []
     for method, c in summary['controllers'].items():
         s, k, paper = c['search'], c['coefficient'], c['paper_dlcc_kg']
-        rows.append([method, _kg(s['dlcc_kg']), _binding(s), _kg(k['dlcc_kg']),
-                     _percent(k.get('relative_difference')), _kg(paper, 2),
-                     DASH if paper is None else _percent((s['dlcc_kg'] - paper) / paper)])
-    return _table(headers, rows, 'lrlrrrr')
+        rows.append([method, kg(s['dlcc_kg']), _binding(s), kg(k['dlcc_kg']),
+                     percent(k.get('relative_difference')), kg(paper, 2),
+                     DASH if paper is None else percent((s['dlcc_kg'] - paper) / paper)])
+    return table(headers, rows, 'lrlrrrr')
 
 
 def _search_table(summary):
@@ -429,11 +390,11 @@ def _search_table(summary):
     rows = []
     for method, c in summary['controllers'].items():
         s = c['search']
-        rows.append([method, _kg(s['dlcc_kg'], 5), _kg(s['failing_payload_kg'], 5),
+        rows.append([method, kg(s['dlcc_kg'], 5), kg(s['failing_payload_kg'], 5),
                      s['binding'] or DASH, DASH if s['joint'] is None else
                      ('tip' if s['joint'] == 0 else str(s['joint'])),
-                     _number(s['time_s'], '.3f'), _margin(s), str(len(s['trials']))])
-    return _table(headers, rows, 'lrrllrrr')
+                     number(s['time_s'], '.3f'), _margin(s), str(len(s['trials']))])
+    return table(headers, rows, 'lrrllrrr')
 
 
 def _coefficient_table(summary):
@@ -449,10 +410,10 @@ def _coefficient_table(summary):
         where = (DASH if binding is None else
                  f"{binding}, {'joint ' + str(k['joint']) if binding == 'actuator' else 'tip'}, "
                  f"t = {k['time_s']:.3f} s")
-        rows.append([method, _coef(k.get('c_actuator')), _coef(k.get('c_accuracy')),
-                     _coef(k.get('c')), _kg(k.get('extra_load_kg'), 4), _kg(k['dlcc_kg'], 4),
+        rows.append([method, coef(k.get('c_actuator')), coef(k.get('c_accuracy')),
+                     coef(k.get('c')), kg(k.get('extra_load_kg'), 4), kg(k['dlcc_kg'], 4),
                      where])
-    return _table(headers, rows, 'lrrrrrl')
+    return table(headers, rows, 'lrrrrrl')
 
 
 def _notes(summary):
@@ -488,6 +449,23 @@ def _notes(summary):
     return notes
 
 
+def _truth_text(cfg):
+    errors = cfg['plant_error']
+    shown = [f'{name} {100.0 * errors[name]:+g} %' for name in UNCERTAIN if errors[name]]
+    rho = cfg['robot']['payload_gyration']
+    return ((', '.join(shown) if shown else 'exact')
+            + (f', payload radius of gyration {rho:g} m' if rho else ''))
+
+
+def _sensing_text(s):
+    if not (s['delay_steps'] or s['position_noise'] or s['velocity_noise']
+            or s['encoder_resolution']):
+        return 'exact and immediate'
+    return (f"delay {s['delay_steps']} periods, noise {s['position_noise']:g} rad and "
+            f"{s['velocity_noise']:g} rad/s (seed {s['seed']}), encoder resolution "
+            f"{s['encoder_resolution']:g} rad")
+
+
 def _config_section(summary):
     cfg = summary['config']
     r, m, p, ctl, st = (cfg['robot'], cfg['motor'], cfg['path'], cfg['controller'],
@@ -503,6 +481,8 @@ def _config_section(summary):
         f"- controller: {ctl['rate_hz']:g} Hz zero-order hold, initial state "
         f"`{ctl['initial_state']}`, model payload "
         + ('= true payload' if ctl['model_knows_payload'] else f"{ctl['model_payload']:g} kg"),
+        '- true plant against the model: ' + _truth_text(cfg),
+        '- sensing: ' + _sensing_text(cfg['sensing']),
     ]
     for method, c in summary['controllers'].items():
         poles = ', '.join(f'{x:g}' for x in c['poles'])
@@ -525,16 +505,12 @@ def _trials_table(entry):
         if tr['diverged']:
             verdict += ' (diverged)'
         rows.append([str(tr['index']), f"{tr['payload_kg']:.5f}", tr['purpose'], verdict,
-                     _number(tr['max_utilization'], '.5f') if tr['max_utilization'] is not None
+                     number(tr['max_utilization'], '.5f') if tr['max_utilization'] is not None
                      else '∞', str(tr['utilization_joint']), f"{tr['utilization_time_s']:.3f}",
-                     _number(None if tr['max_tip_error_m'] is None
+                     number(None if tr['max_tip_error_m'] is None
                              else tr['max_tip_error_m'] * 1e3, '.4g'),
                      f"{tr['tip_error_time_s']:.3f}"])
-    return _table(headers, rows, 'rrllrrrrr')
-
-
-def _image(title, name):
-    return f'![{title}]({name})'
+    return table(headers, rows, 'rrllrrrrr')
 
 
 def write_report(summary, results, out):
@@ -561,13 +537,14 @@ def write_report(summary, results, out):
               'figures published in §6, for a robot whose parameters it does not give '
               '(config/paper.yaml is chosen to reproduce its case study, not tuned to match).',
               '',
-              _image('DLCC by method', 'dlcc_by_method.png'), '',
+              image('DLCC by method', 'dlcc_by_method.png'), '',
               '### Search', '', *_search_table(summary), '',
               'Margin at DLCC: limit − worst value of the binding constraint on the trial at the '
               'DLCC (utilization: 1 − max utilization).', '',
               '### Coefficient method (eqs. 12–15)', '', *_coefficient_table(summary), '',
               "Eq. 11 is read as the headroom on the side the torque acts; eq. 15's m_e is the "
               'reference mass, so the capacity is m_ref + c·m_ref.', '']
+    lines += robust_section(summary, out)
     notes = _notes(summary)
     lines += ['## Notes', '', *([f'- {n}' for n in notes] or ['- none']), '']
     lines += ['## Configuration', '', *_config_section(summary), '']
@@ -591,93 +568,14 @@ def write_report(summary, results, out):
             scale = ('true scale' if gain == 1.0 else
                      f'deviation from the desired point drawn ×{_factor_text(gain)}')
             lines += [f'Tip path {at}, {scale} (paper Figs. 4 and 6):', '',
-                      _image(f'{method} tip path', f'{method}_path.png'), '',
+                      image(f'{method} tip path', f'{method}_path.png'), '',
                       'Commanded torques against the motor band u⁻…u⁺ (eq. 9) at the recorded '
                       'rotor speeds, at no load, at the DLCC and at the first failure '
                       '(paper Fig. 5):', '',
-                      _image(f'{method} torques', f'{method}_torque.png'), '',
+                      image(f'{method} torques', f'{method}_torque.png'), '',
                       'Worst tip error and utilization of every trial against payload:', '',
-                      _image(f'{method} constraints vs payload', f'{method}_constraints.png'), '']
+                      image(f'{method} constraints vs payload', f'{method}_constraints.png'), '']
         lines += ['Trials, in evaluation order:', '', *_trials_table(entry), '']
     path = out / 'report.md'
-    path.write_text('\n'.join(lines))
-    return path
-
-
-# ---------------------------------------------------------------------------------------------
-# Pole sweep
-
-
-METHOD_MARKERS = {'link_fl': ('o', 9), 'rotor_fl': ('D', 5), 'joint_fl': ('^', 7)}
-
-
-def plot_sweep(sweep, path):
-    """DLCC against pole location per method; feedforward (no poles) as a flat line."""
-    poles = list(sweep['poles'])
-    keys = [f'{p:g}' for p in poles]
-    methods = list(sweep['studies'][keys[0]]) if keys else []
-    fig, ax = plt.subplots(figsize=(8.0, 4.5))
-    for method in methods:
-        color = METHOD_COLORS.get(method)
-        search = [sweep['studies'][k][method]['search_dlcc_kg'] for k in keys]
-        coef = [sweep['studies'][k][method]['coefficient_dlcc_kg'] for k in keys]
-        coef = [math.nan if v is None else v for v in coef]
-        if method == 'feedforward':
-            ax.axhline(search[0], color=color, lw=1.2, label=f'{method} search (no poles): '
-                       f'{search[0]:.3f} kg')
-            continue
-        marker, size = METHOD_MARKERS.get(method, ('o', 6))
-        ax.plot(poles, search, '-', marker=marker, ms=size, color=color,
-                label=f'{method} search')
-        ax.plot(poles, coef, '--', marker=marker, ms=size, mfc='none', color=color, alpha=0.6,
-                label=f'{method} coefficient')
-    ax.set_xticks(poles, [f'{p:g}' for p in poles])
-    ax.set_xlabel('closed-loop pole [1/s] (every pole of the controller there)')
-    ax.set_ylabel('DLCC [kg]')
-    ax.set_title('DLCC against pole location: search (solid) and coefficient method (dashed)',
-                 fontsize=11)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc='best')
-    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.12, top=0.92)
-    return _save(fig, path)
-
-
-def write_sweep_report(sweep, out):
-    """Write out/sweep.md and out/sweep_dlcc_vs_pole.png; returns the path of sweep.md."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    keys = [f'{p:g}' for p in sweep['poles']]
-    methods = list(sweep['studies'][keys[0]]) if keys else []
-    plot_sweep(sweep, out / 'sweep_dlcc_vs_pole.png')
-    headers = ['pole [1/s]'] + [f'{m} [kg]' for m in methods] + ['report']
-    rows = []
-    for key in keys:
-        row = [key]
-        for m in methods:
-            e = sweep['studies'][key][m]
-            row.append(f"{_kg(e['search_dlcc_kg'])} ({e['binding'] or DASH}) / "
-                       f"{_kg(e['coefficient_dlcc_kg'])}")
-        row.append(f'[report](poles_{key}/report.md)')
-        rows.append(row)
-    lines = ['# DLCC against pole location', '',
-             'Each cell: search DLCC (binding constraint) / coefficient-method DLCC, in kg. '
-             'Every closed-loop pole of the feedback controllers is placed at the location '
-             'shown; the feedforward baseline has no feedback and does not depend on it.', '',
-             *_table(headers, rows, 'r' + 'r' * len(methods) + 'l'), '',
-             _image('DLCC against pole location', 'sweep_dlcc_vs_pole.png'), '']
-    notes = []
-    for key in keys:
-        for m in methods:
-            e = sweep['studies'][key][m]
-            if e['search_dlcc_kg'] == 0.0 and e['binding'] is not None:
-                notes.append(f'pole {key}: `{m}` carries no payload: it fails ({e["binding"]}) '
-                             'at no load or within the tolerance above it.')
-    if 'feedforward' in methods and len(
-            {sweep['studies'][k]['feedforward']['search_dlcc_kg'] for k in keys}) > 1:
-        notes.append('the feedforward DLCC differs between pole locations, which it should not '
-                     '(it has no poles).')
-    if notes:
-        lines += ['Notes:', '', *(f'- {n}' for n in notes), '']
-    path = out / 'sweep.md'
-    path.write_text('\n'.join(lines))
+    files.write_text(path, '\n'.join(lines))
     return path

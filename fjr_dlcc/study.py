@@ -1,37 +1,39 @@
 """The DLCC study: every method of a config, by search and by the coefficient method, and a report.
 
     python -m fjr_dlcc.study --config config/paper.yaml --out results/paper
-    python -m fjr_dlcc.study --config config/paper.yaml --out results/sweep \
-        --sweep-poles -5,-10,-20,-40
+    python -m fjr_dlcc.study --config config/paper.yaml --config config/robust.yaml \
+        --out results/robust --workers 2
 
-Writes DIR/summary.json, DIR/report.md and its plots, and each trial's samples to
-DIR/trials/<method>/ (or, run by the ROS supervisor, a rosbag2 recording per trial under bags/).
-The trial runner is pluggable: in one process it is fjr_controller.trial.run_trial; the ROS
-supervisor passes one that runs the trial over the plant and controller nodes.
+Each method gets a search and the coefficient method on the configured truth (plant_error,
+sensing); with robust.draws > 0 also a search on each drawn true plant and noise stream
+(fjr_dlcc.robust). Writes DIR/summary.json, DIR/report.md and its plots, each nominal trial's
+samples under DIR/trials/<method>/ and each finished draw under DIR/draws/<method>/ (or, run by
+the ROS supervisor, a rosbag2 recording per trial under bags/). A rerun into the same folder
+resumes (fjr_dlcc.store). The trial runner is pluggable: in one process it is
+fjr_controller.trial.run_trial; the ROS supervisor passes one that runs the trial over the plant
+and controller nodes. The trade-off studies (pole sweep, DLCC-optimal poles, payload against
+duration) are options of the same command (fjr_dlcc.tradeoffs).
 """
 
-import argparse
 from dataclasses import dataclass, field, replace
 import json
 import logging
 import math
 from pathlib import Path
 import sys
+from typing import NamedTuple
 
 from fjr_controller.gains import RELATIVE_DEGREE
-from fjr_controller.trial import (
-    add_controller_options,
-    apply_overrides,
-    attach_number_lists,
-    floats,
-    run_trial,
-)
+from fjr_controller.trial import run_trial, setup_trial
+from fjr_dlcc import store
 from fjr_dlcc.coefficient import CoefficientError, load_coefficients
 from fjr_dlcc.constraints import evaluate
+from fjr_dlcc.parallel import Serial
+from fjr_dlcc.progress import Progress, search_trials_guess
+from fjr_dlcc.robust import draw_entry, robust_summary
 from fjr_dlcc.search import search
-from fjr_sim import __version__
-from fjr_sim.params import ConfigError, load_config
-from fjr_sim.path import PathError
+from fjr_sim import __version__, files
+from fjr_sim.truth import draw_config
 
 log = logging.getLogger(__name__)
 
@@ -43,12 +45,13 @@ PAPER_DLCC_KG = {'link_fl': 1.73, 'rotor_fl': 1.70, 'joint_fl': 1.57, 'feedforwa
 class TrialRecord:
     """One trial of a study, its verdict and where it was recorded."""
 
-    index: int  # order within its method's trials
+    index: int  # order within its search
     payload: float  # [kg]
     purpose: str  # 'search' | 'coefficient'
     trial: object  # fjr_controller.trial.Trial
     verdict: object  # fjr_dlcc.constraints.Verdict
-    recording: str = ''  # path of its recording, relative to the study's output
+    recording: str = ''  # path of its recording
+    draw: int = None  # robust draw, None for the nominal truth
 
     @property
     def passed(self):
@@ -58,7 +61,7 @@ class TrialRecord:
 
 @dataclass
 class MethodStudy:
-    """Search and coefficient results of one controller."""
+    """Search and coefficient results of one controller on one truth."""
 
     method: str
     config: object  # the Config this method ran with
@@ -66,6 +69,7 @@ class MethodStudy:
     search: object = None  # fjr_dlcc.search.SearchResult of TrialRecords
     coefficient: object = None  # fjr_dlcc.coefficient.CoefficientResult or None
     coefficient_error: str = ''
+    draw: int = None
 
     def record_at(self, payload):
         """The first recorded trial at exactly `payload` [kg], or None."""
@@ -77,18 +81,33 @@ def method_config(config, method):
     return replace(config, controller=replace(config.controller, method=method))
 
 
-def study_method(config, method, runner=run_trial, on_trial=None, progress=None):
-    """Search and coefficient DLCC of `method`; `on_trial(record)` sees each trial as it ends."""
+def study_method(config, method, runner=run_trial, on_trial=None, progress=None, trials=None,
+                 draw=None):
+    """Search (and, for the nominal truth, coefficient) DLCC of `method`.
+
+    `trials` (a store.NpzStore or the supervisor's recordings) gives back trials a previous run
+    kept and keeps new ones; `on_trial(record)` sees each new trial once it is kept, `progress`
+    each trial. `draw` marks a robust draw: its config is already the draw's, and it gets no
+    coefficient method.
+    """
     cfg = method_config(config, method)
     study = cfg.study
-    result = MethodStudy(method, cfg)
+    result = MethodStudy(method, cfg, draw=draw)
 
     def trial_at(payload, purpose):
-        trial = runner(cfg, payload)
-        record = TrialRecord(len(result.records), payload, purpose, trial,
-                             evaluate(trial, study.r_p))
-        if on_trial is not None:
-            on_trial(record)
+        index = len(result.records)
+        trial, recording = (None, '') if trials is None else trials.load(
+            setup_trial(cfg, payload), method, index, payload, draw)
+        fresh = trial is None
+        if fresh:
+            trial = runner(cfg, payload)
+        record = TrialRecord(index, payload, purpose, trial, evaluate(trial, study.r_p),
+                             recording, draw)
+        if fresh:
+            if trials is not None:
+                record.recording = trials.save(record)
+            if on_trial is not None:
+                on_trial(record)
         result.records.append(record)
         if progress is not None:
             progress(record)
@@ -96,6 +115,8 @@ def study_method(config, method, runner=run_trial, on_trial=None, progress=None)
 
     result.search = search(lambda m: trial_at(m, 'search'), study.payload_step, study.tolerance,
                            study.max_payload, study.probe_steps)
+    if draw is not None:
+        return result
     no_load = result.record_at(0.0) or trial_at(0.0, 'coefficient')
     reference = result.record_at(study.m_ref) or trial_at(study.m_ref, 'coefficient')
     try:
@@ -105,6 +126,82 @@ def study_method(config, method, runner=run_trial, on_trial=None, progress=None)
         result.coefficient_error = str(error)
     return result
 
+
+# -- tasks: one search each, what a worker runs -----------------------------------------------
+
+class SearchTask(NamedTuple):
+    """One search of a study: `method` on the nominal truth (draw None) or on robust `draw`."""
+
+    config: object
+    method: str
+    draw: int = None
+    out: str = ''  # study folder whose trials/ keeps the nominal trials; '' keeps none
+
+
+def run_task(task, runner=run_trial, on_trial=None, progress=None, trials=None):
+    """The MethodStudy of a nominal task, or the summary entry of a robust draw (small)."""
+    if trials is None and task.out:
+        trials = store.NpzStore(Path(task.out) / store.TRIALS)
+    if task.draw is None:
+        return study_method(task.config, task.method, runner, on_trial, progress, trials)
+    cfg = draw_config(task.config, task.draw)
+    return draw_entry(study_method(cfg, task.method, runner, on_trial, progress, trials,
+                                   task.draw), task.config)
+
+
+def study_tasks(config, out=''):
+    """Every search of `config`'s study: each method nominal, then each method's draws."""
+    methods = config.study.methods
+    nominal = [SearchTask(config, m, None, out) for m in methods]
+    draws = [SearchTask(config, m, d, out) for m in methods for d in range(config.robust.draws)]
+    return nominal + draws
+
+
+def trial_count(result):
+    """Trials a task ran."""
+    return len(result.records) if isinstance(result, MethodStudy) else result['trials']
+
+
+def run_tasks(tasks, runner=run_trial, on_trial=None, executor=None, show_progress=True,
+              draws=None, trials=None, desc='DLCC study'):
+    """Results of `tasks` in order: in process with `runner`, or on `executor` (fjr_dlcc.parallel).
+
+    A custom runner (the ROS supervisor's) always runs serially here. `draws` (a
+    store.DrawStore) gives back finished robust draws and keeps new ones as they end.
+    """
+    executor = executor or Serial()
+    local = isinstance(executor, Serial) or runner is not run_trial
+    results = [None] * len(tasks)
+    pending = []
+    for i, task in enumerate(tasks):
+        kept = None if draws is None or task.draw is None else draws.load(task.method, task.draw)
+        if kept is not None:
+            results[i] = kept
+        else:
+            pending.append(i)
+    guess = search_trials_guess(tasks[0].config.study) if tasks else 0
+    bar = Progress(['nominal' if tasks[i].draw is None else 'draw' for i in pending], guess,
+                   show_progress, desc)
+
+    def done(j, result):
+        task = tasks[pending[j]]
+        results[pending[j]] = result
+        if task.draw is not None and draws is not None:
+            draws.save(task.method, task.draw, result)
+        bar.task(j, trial_count(result), counted=local)
+
+    try:
+        if local:
+            for j, i in enumerate(pending):
+                done(j, run_task(tasks[i], runner, on_trial, bar.trial, trials))
+        else:
+            executor.map(run_task, [tasks[i] for i in pending], done)
+    finally:
+        bar.close()
+    return results
+
+
+# -- summary --------------------------------------------------------------------------------
 
 def _finite_or_none(value):
     return value if math.isfinite(value) else None
@@ -125,22 +222,33 @@ def trial_entry(record):
     }
 
 
-def method_summary(result):
-    """The summary.json entry of one method: search, coefficient, trials."""
+def search_entry(result):
+    """The search part of a method's summary: DLCC, what binds where, margin, every trial."""
     s = result.search
-    search_entry = {
+    entry = {
         'dlcc_kg': s.dlcc, 'binding': None, 'joint': None, 'time_s': None, 'margin': None,
+        'max_tip_error_at_dlcc_m': None, 'max_utilization_at_dlcc': None,
         'failing_payload_kg': s.failing_payload,
         'trials': [trial_entry(r) for r in result.records],
         'non_monotonic_kg': s.non_monotonic, 'notes': s.notes,
     }
+    if s.passing is not None:
+        v = s.passing.verdict
+        entry.update(max_tip_error_at_dlcc_m=_finite_or_none(v.accuracy.worst),
+                     max_utilization_at_dlcc=_finite_or_none(v.actuator.worst))
     if s.failing is not None:
         bound = s.failing.verdict.binding
-        search_entry.update(binding=bound.name, joint=bound.joint, time_s=bound.time_s)
+        entry.update(binding=bound.name, joint=bound.joint, time_s=bound.time_s)
         if s.passing is not None:
             at_dlcc = (s.passing.verdict.actuator if bound.name == 'actuator'
                        else s.passing.verdict.accuracy)
-            search_entry['margin'] = at_dlcc.margin
+            entry['margin'] = at_dlcc.margin
+    return entry
+
+
+def method_summary(result, draws=None):
+    """The summary.json entry of one method: search, coefficient, trials, robust draws."""
+    s = result.search
     coefficient = {'dlcc_kg': None, 'error': result.coefficient_error}
     c = result.coefficient
     if c is not None:
@@ -155,131 +263,81 @@ def method_summary(result):
                                     else (dlcc - s.dlcc) / s.dlcc),
         }
     cfg = result.config.controller
-    return {'method': result.method, 'gains': list(result.records[0].trial.gains),
-            'poles': list(cfg.poles) if RELATIVE_DEGREE[result.method] and not cfg.gains else [],
-            'search': search_entry, 'coefficient': coefficient,
-            'paper_dlcc_kg': PAPER_DLCC_KG.get(result.method)}
+    entry = {'method': result.method, 'gains': list(result.records[0].trial.gains),
+             'poles': list(cfg.poles) if RELATIVE_DEGREE[result.method] and not cfg.gains else [],
+             'search': search_entry(result), 'coefficient': coefficient,
+             'paper_dlcc_kg': PAPER_DLCC_KG.get(result.method)}
+    if draws:
+        entry['robust'] = robust_summary(draws)
+    return entry
 
 
-def summarize(config, results):
-    """summary.json of a study: config, fjr version, and every method."""
+def summarize(config, results, robust=None):
+    """summary.json of a study: config, fjr version, and every method (with its robust draws)."""
+    robust = robust or {}
     return {'fjr_version': __version__, 'config': config.to_dict(),
-            'controllers': {r.method: method_summary(r) for r in results}}
+            'controllers': {r.method: method_summary(r, robust.get(r.method)) for r in results}}
 
 
-def run_study(config, runner=run_trial, on_trial=None, progress=None):
-    """Every method of `config.study.methods`; returns the MethodStudy list."""
-    return [study_method(config, m, runner, on_trial, progress) for m in config.study.methods]
+def split_results(tasks, results):
+    """(nominal MethodStudy list, {method: [draw entries in draw order]})."""
+    nominal = [r for t, r in zip(tasks, results) if t.draw is None]
+    draws = {}
+    for t, r in zip(tasks, results):
+        if t.draw is not None:
+            draws.setdefault(t.method, []).append(r)
+    return nominal, draws
 
 
-def progress_bar(total_methods):
-    """A tqdm progress callback that shows the trials as they run (on stderr)."""
-    from tqdm import tqdm
-
-    bar = tqdm(unit='trial', desc='DLCC study', file=sys.stderr, dynamic_ncols=True)
-
-    def update(record):
-        v = record.verdict
-        bar.set_postfix_str(f'{record.trial.method} {record.payload:.4f} kg '
-                            f'{"pass" if v.passed else "fail: " + v.binding.name}')
-        bar.update(1)
-    update.close = bar.close
-    return update
+def run_study(config, runner=run_trial, on_trial=None, executor=None, show_progress=False,
+              out='', trials=None, draws=None):
+    """Every search of `config`'s study; returns (MethodStudy list, {method: draw entries})."""
+    tasks = study_tasks(config, out)
+    results = run_tasks(tasks, runner, on_trial, executor, show_progress, draws, trials)
+    return split_results(tasks, results)
 
 
-def write_trial_samples(record, directory):
-    """Save a trial's states and commands (what the summary is recomputed from) as .npz."""
-    import numpy as np
+def run_and_report(config, out, runner=run_trial, on_trial=None, show_progress=True,
+                   executor=None, fresh=False, trials=None):
+    """Run the study into folder `out` (resuming what it finds there), write summary and report.
 
-    directory.mkdir(parents=True, exist_ok=True)
-    path = directory / f'{record.index:03d}_{record.payload:.6f}kg.npz'
-    np.savez_compressed(path, state=record.trial.state, tau_cmd=record.trial.tau_cmd,
-                        payload=record.payload, reason=record.trial.reason)
-    return path
-
-
-def run_and_report(config, out, runner=run_trial, on_trial=None, show_progress=True):
-    """Run the study, write summary.json and the report into `out`; returns the summary."""
+    In process the nominal trials are kept as .npz under out/trials/ (the ROS supervisor passes
+    its own `trials` keeper and `on_trial` instead). Returns the summary.
+    """
     from fjr_dlcc.report import write_report
 
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-
-    def save(record):
-        if on_trial is not None:
-            on_trial(record)
-        else:
-            path = write_trial_samples(record, out / 'trials' / record.trial.method)
-            record.recording = str(path.relative_to(out))
-
-    bar = progress_bar(len(config.study.methods)) if show_progress else None
-    try:
-        results = run_study(config, runner, save, bar)
-    finally:
-        if bar is not None:
-            bar.close()
-    summary = summarize(config, results)
-    (out / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
-    write_report(summary, results, out)
+    store.claim(out, config, fresh)
+    in_process = runner is run_trial and trials is None
+    nominal, robust = run_study(config, runner, on_trial, executor, show_progress,
+                                str(out) if in_process else '', trials,
+                                store.DrawStore(out / store.DRAWS))
+    for result in nominal:
+        for record in result.records:
+            record.recording = store.relative(record.recording, out) if in_process else (
+                record.recording)
+    summary = summarize(config, nominal, robust)
+    files.write_text(out / 'summary.json', json.dumps(summary, indent=2) + '\n')
+    write_report(summary, nominal, out)
     return summary
 
 
-def run_pole_sweep(config, poles, out, show_progress=True):
-    """The study for each pole location; writes DIR/poles_<p>/ and DIR/sweep.json and its plot."""
-    from fjr_dlcc.report import write_sweep_report
-
-    out = Path(out)
-    sweep = {'poles': list(poles), 'studies': {}}
-    for p in poles:
-        cfg = replace(config, controller=replace(config.controller, poles=(p,), gains=()))
-        summary = run_and_report(cfg, out / f'poles_{p:g}', show_progress=show_progress)
-        sweep['studies'][f'{p:g}'] = {
-            m: {'search_dlcc_kg': c['search']['dlcc_kg'], 'binding': c['search']['binding'],
-                'coefficient_dlcc_kg': c['coefficient']['dlcc_kg']}
-            for m, c in summary['controllers'].items()}
-    (out / 'sweep.json').write_text(json.dumps(sweep, indent=2) + '\n')
-    write_sweep_report(sweep, out)
-    return sweep
-
-
 def print_table(summary, file=sys.stdout):
-    """DLCC by method, search and coefficient, beside the paper's figures."""
+    """DLCC by method, search and coefficient (and robust), beside the paper's figures."""
+    robust = any('robust' in c for c in summary['controllers'].values())
     print(f'{"method":<12} {"search [kg]":>11} {"binding":>9} {"coef. [kg]":>10} '
-          f'{"paper [kg]":>10}', file=file)
+          f'{"paper [kg]":>10}' + (f' {"robust [kg]":>11}' if robust else ''), file=file)
     for method, c in summary['controllers'].items():
         coef = c['coefficient']['dlcc_kg']
-        print(f'{method:<12} {c["search"]["dlcc_kg"]:>11.3f} {c["search"]["binding"]!s:>9} '
-              f'{"—" if coef is None else f"{coef:.3f}":>10} '
-              f'{c["paper_dlcc_kg"] or float("nan"):>10.2f}', file=file)
-
-
-def main(argv=None):
-    """Command line of the in-process study."""
-    parser = argparse.ArgumentParser(prog='python -m fjr_dlcc.study', description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument('--config', required=True,
-                        help='ROS 2 parameters YAML (config/paper.yaml)')
-    parser.add_argument('--out', required=True, help='output folder')
-    parser.add_argument('--sweep-poles', type=floats,
-                        help='comma-separated pole locations [1/s], e.g. -5,-10,-20,-40')
-    parser.add_argument('--no-progress', action='store_true', help='no progress bar')
-    add_controller_options(parser)
-    args = parser.parse_args(attach_number_lists(argv))
-    logging.basicConfig(level=logging.INFO, format='%(message)s')
-    try:
-        config = apply_overrides(load_config(args.config), args)
-        if args.sweep_poles:
-            run_pole_sweep(config, args.sweep_poles, args.out, not args.no_progress)
-            print(f'pole sweep written to {args.out}/sweep.md')
-            return 0
-        summary = run_and_report(config, args.out, show_progress=not args.no_progress)
-    except (ConfigError, PathError, OSError) as error:
-        print(f'error: {error}', file=sys.stderr)
-        return 2
-    print_table(summary)
-    print(f'report: {Path(args.out) / "report.md"}')
-    return 0
+        line = (f'{method:<12} {c["search"]["dlcc_kg"]:>11.3f} {c["search"]["binding"]!s:>9} '
+                f'{"—" if coef is None else f"{coef:.3f}":>10} '
+                f'{c["paper_dlcc_kg"] or float("nan"):>10.2f}')
+        if robust:
+            line += f' {c["robust"]["dlcc_kg"]:>11.3f}'
+        print(line, file=file)
 
 
 if __name__ == '__main__':
+    from fjr_dlcc.cli import main
+
     sys.exit(main())

@@ -147,7 +147,7 @@ UNCERTAIN = ('K', 'Jr', 'm1', 'm2', 'lc1', 'lc2', 'I1', 'I2')
 
 
 def _relative_error(name):
-    return number(f'true {name} over the model\'s, minus 1 [-]', 0.0, -1.0, lo_open=True)
+    return number(f"true {name} over the model's, minus 1 [-]", 0.0, -1.0, lo_open=True)
 
 
 def _half_width(name):
@@ -436,8 +436,18 @@ def default_config_path():
     return Path(__file__).resolve().parent.parent / 'config' / 'paper.yaml'
 
 
-def load_config(path):
-    """Load and validate a Config from a ROS 2 parameters YAML file."""
+def _merge(base, overlay):
+    """`base` with `overlay` on top: mappings merge key by key, anything else is replaced."""
+    merged = dict(base)
+    for key, value in overlay.items():
+        if isinstance(value, dict) and isinstance(merged.get(key), dict):
+            merged[key] = _merge(merged[key], value)
+        else:
+            merged[key] = value
+    return merged
+
+
+def _parameters(path):
     path = Path(path)
     try:
         document = yaml.safe_load(path.read_text())
@@ -446,9 +456,22 @@ def load_config(path):
     if not isinstance(document, dict) or not isinstance(document.get('/**'), dict):
         raise ConfigError(f"{path}: expected a ROS 2 parameters file with a '/**' node section")
     params = document['/**'].get('ros__parameters')
-    if params is None:
-        raise ConfigError(f"{path}: '/**' has no ros__parameters")
+    if not isinstance(params, dict):
+        raise ConfigError(f"{path}: '/**' has no ros__parameters mapping")
+    return params
+
+
+def load_config(path, *overlays):
+    """Load and validate a Config from a ROS 2 parameters YAML file.
+
+    Each of `overlays` (more parameters files) overrides the keys it sets, as a later
+    `--params-file` does for a ROS 2 node.
+    """
+    params = _parameters(path)
+    for overlay in overlays:
+        params = _merge(params, _parameters(overlay))
     try:
         return config_from_dict(params)
     except ConfigError as error:
-        raise ConfigError(f'{path}: {error}') from error
+        names = ' + '.join(str(p) for p in (path, *overlays))
+        raise ConfigError(f'{names}: {error}') from error

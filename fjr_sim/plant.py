@@ -13,6 +13,8 @@ from fjr_sim.params import Sensing
 from fjr_sim.sensing import Sensor
 from fjr_sim.state import State
 
+EXACT_SENSING = Sensing()
+
 
 class Plant:
     """The arm carrying `payload` [kg], advanced one control period (`period_ns` [ns]) per step.
@@ -21,7 +23,7 @@ class Plant:
     PlantSpec and Sensing of fjr_sim.params.
     """
 
-    def __init__(self, robot, motor, spec, payload, period_ns, x0, sensing=Sensing()):
+    def __init__(self, robot, motor, spec, payload, period_ns, x0, sensing=EXACT_SENSING):
         self.model = ArmModel(robot, payload)
         self.motor = motor
         self.spec = spec
