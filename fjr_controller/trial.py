@@ -14,8 +14,6 @@ from dataclasses import dataclass, replace
 import functools
 import io
 import math
-import os
-from pathlib import Path
 import sys
 from typing import NamedTuple
 
@@ -237,13 +235,17 @@ def floats(text):
 NUMBER_LIST_OPTIONS = ('--poles', '--gains', '--sweep-poles', '--optimize-poles')
 
 
+def _negative_number(text):
+    return len(text) > 1 and text[0] == '-' and (text[1].isdigit() or text[1] == '.')
+
+
 def attach_number_lists(argv):
     """Turn `--poles -5,-10` into `--poles=-5,-10`, which argparse would take for an option."""
     argv = list(sys.argv[1:] if argv is None else argv)
     out = []
     i = 0
     while i < len(argv):
-        if argv[i] in NUMBER_LIST_OPTIONS and i + 1 < len(argv) and argv[i + 1].startswith('-'):
+        if argv[i] in NUMBER_LIST_OPTIONS and i + 1 < len(argv) and _negative_number(argv[i + 1]):
             out.append(f'{argv[i]}={argv[i + 1]}')
             i += 2
         else:
@@ -284,15 +286,6 @@ def apply_truth(config, args):
     return draw_config(config, args.draw)
 
 
-def check_output_file(path):
-    """Refuse an output file whose folder does not exist or cannot be written, naming it."""
-    folder = Path(path).resolve().parent
-    if not folder.is_dir():
-        raise OSError(f'--out {path}: the folder {folder} does not exist')
-    if not os.access(folder, os.W_OK):
-        raise OSError(f'--out {path}: the folder {folder} is not writable')
-
-
 def add_controller_options(parser):
     """The controller options shared by the trial and study commands."""
     parser.add_argument('--method', help='link_fl | rotor_fl | joint_fl | feedforward')
@@ -318,7 +311,7 @@ def main(argv=None):
     args = parser.parse_args(attach_number_lists(argv))
     try:
         if args.out:
-            check_output_file(args.out)
+            files.check_output_file(args.out)
         config = apply_truth(apply_overrides(load_config(*args.config), args), args)
         trial = run_trial(config, args.payload)
     except (ConfigError, PathError, OSError) as error:

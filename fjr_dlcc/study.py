@@ -314,8 +314,7 @@ def run_and_report(config, out, runner=run_trial, on_trial=None, show_progress=T
                                 store.DrawStore(out / store.DRAWS))
     for result in nominal:
         for record in result.records:
-            record.recording = store.relative(record.recording, out) if in_process else (
-                record.recording)
+            record.recording = store.relative(record.recording, out)
     summary = summarize(config, nominal, robust)
     files.write_text(out / 'summary.json', json.dumps(summary, indent=2) + '\n')
     write_report(summary, nominal, out)

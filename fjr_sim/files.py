@@ -54,6 +54,15 @@ def save_figure(fig, path, **options):
     write_bytes_with(path, lambda f: fig.savefig(f, format=fmt, **options))
 
 
+def check_output_file(path):
+    """Refuse an output file whose folder does not exist or cannot be written, naming it."""
+    folder = Path(path).resolve().parent
+    if not folder.is_dir():
+        raise OSError(f'--out {path}: the folder {folder} does not exist')
+    if not os.access(folder, os.W_OK):
+        raise OSError(f'--out {path}: the folder {folder} is not writable')
+
+
 def remove_partials(folder):
     """Delete the temporary files and folders that interrupted writes left in `folder` (tree)."""
     import shutil

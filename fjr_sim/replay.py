@@ -12,10 +12,12 @@ state at the first row's time. Times need not be evenly spaced.
 
 import argparse
 import csv
+import io
 import itertools
 import math
 import sys
 
+from fjr_sim import files
 from fjr_sim.dynamics import ArmModel
 from fjr_sim.integrate import advance
 from fjr_sim.kinematics import forward
@@ -25,6 +27,9 @@ from fjr_sim.state import STATE_NAMES, State
 TORQUE_COLUMNS = ('t', 'tau1', 'tau2')
 OUT_COLUMNS = ('t', *STATE_NAMES, 'tip_x', 'tip_y')
 _ROUNDING = 1e-9  # relative slack so that dt = n·period (up to rounding) gives n steps, not n + 1
+# Longest replay in control periods (1000 s at 1 kHz, about 15 s of integration here): longer is
+# almost surely a unit mistake (ms for s) and would integrate for hours.
+MAX_PERIODS = 1_000_000
 
 
 class ReplayError(ValueError):
@@ -104,12 +109,22 @@ def substeps_for(dt, period, plant_substeps):
     return plant_substeps * max(1, math.ceil(dt / period * (1.0 - _ROUNDING)))
 
 
+def check_span(rows, period):
+    """Refuse, before integrating, rows spanning more than MAX_PERIODS control periods."""
+    span = rows[-1][0] - rows[0][0]
+    if span / period > MAX_PERIODS:
+        raise ReplayError(
+            f'the torque rows span {span:.6g} s (t = {rows[0][0]:.6g} … {rows[-1][0]:.6g} s), '
+            f'{span / period:.3g} control periods of {period:g} s: more than the {MAX_PERIODS:g} '
+            'a replay integrates (are the times in seconds?)')
+
+
 def replay(config, payload, x0, rows):
     """States [rad, rad/s] at every row time of `rows` (t, tau1, tau2), from `x0` at the first.
 
     Each row's torques [N·m] are held, unclipped, until the next row's time, integrated by
     fjr_sim.integrate.advance with RK4 steps no longer than the plant's (control period over
-    plant.substeps).
+    plant.substeps). Refuses rows spanning more than MAX_PERIODS control periods.
     """
     model = ArmModel(config.robot, payload)
     period = config.controller.period_ns / 1e9
@@ -117,6 +132,7 @@ def replay(config, payload, x0, rows):
     if len(x) != len(STATE_NAMES) or not all(math.isfinite(v) for v in x):
         raise ReplayError(f'the initial state needs {len(STATE_NAMES)} finite values '
                           f'({",".join(STATE_NAMES)}), got {x0!r}')
+    check_span(rows, period)
     states = [State(*x)]
     for (t, tau1, tau2), (t_next, _, _) in itertools.pairwise(rows):
         dt = t_next - t
@@ -135,13 +151,14 @@ def replay(config, payload, x0, rows):
 
 
 def write_states(path, robot, rows, states):
-    """Write the OUT_COLUMNS CSV of states at the row times, floats in repr() precision."""
-    with open(path, 'w', newline='') as f:
-        writer = csv.writer(f)
-        writer.writerow(OUT_COLUMNS)
-        for (t, _, _), s in zip(rows, states, strict=True):
-            tip = forward(robot.l1, robot.l2, s.q1, s.q2)
-            writer.writerow([repr(float(v)) for v in (t, *s, *tip)])
+    """Write the OUT_COLUMNS CSV of states at the row times (repr() floats), atomically."""
+    text = io.StringIO(newline='')
+    writer = csv.writer(text)
+    writer.writerow(OUT_COLUMNS)
+    for (t, _, _), s in zip(rows, states, strict=True):
+        tip = forward(robot.l1, robot.l2, s.q1, s.q2)
+        writer.writerow([repr(float(v)) for v in (t, *s, *tip)])
+    files.write_text(path, text.getvalue())
 
 
 def _initial(text):
@@ -170,6 +187,7 @@ def main(argv=None):
     parser.add_argument('--out', required=True, help='CSV of the states at the row times')
     args = parser.parse_args(argv)
     try:
+        files.check_output_file(args.out)
         config = load_config(args.config)
         rows = read_torques(args.torques)
         states = replay(config, args.payload, args.initial, rows)

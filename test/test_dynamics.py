@@ -1,7 +1,8 @@
 """ArmModel against an independent Euler–Lagrange derivation made here with sympy.
 
 Reference: the Lagrangian of the planar two-link arm built from geometry (link centres of mass,
-inertias about them, the tip point mass mt = m_ee + payload, rotors ½·Jr·θ̇², springs
+inertias about them, the tip point mass mt = m_ee + payload, the payload's own inertia Ip about
+the tip turning with link 2 (½·Ip·(q̇1 + q̇2)², Ip = payload·ρ²), rotors ½·Jr·θ̇², springs
 ½·K·(th − q)², no gravity, motor torques as generalized forces on th), differentiated by sympy.
 Nothing here reuses DESIGN.md's closed-form D, C. Random robots, payloads and states are drawn
 with numpy.random.default_rng(seed). Tolerance 1e-10 relative (the model is scalar float64 math;
@@ -20,7 +21,7 @@ from fjr_sim.params import ConfigError, Robot
 SAMPLES = 120
 RTOL = 1e-10
 
-PARAM_NAMES = ('l1', 'l2', 'm1', 'm2', 'lc1', 'lc2', 'I1', 'I2', 'mt', 'Jr', 'K')
+PARAM_NAMES = ('l1', 'l2', 'm1', 'm2', 'lc1', 'lc2', 'I1', 'I2', 'mt', 'Jr', 'K', 'Ip')
 
 
 @dataclass
@@ -37,7 +38,7 @@ class Lagrangian:
 def _derive():
     t = sp.symbols('t')
     p = sp.symbols(PARAM_NAMES, real=True)
-    l1, l2, m1, m2, lc1, lc2, I1, I2, mt, Jr, K = p
+    l1, l2, m1, m2, lc1, lc2, I1, I2, mt, Jr, K, Ip = p
     q1, q2, th1, th2 = (sp.Function(n)(t) for n in ('q1', 'q2', 'th1', 'th2'))
     coords = (q1, q2, th1, th2)
     tau = sp.symbols('tau1 tau2', real=True)
@@ -51,7 +52,7 @@ def _derive():
     tip = (l1 * sp.cos(q1) + l2 * sp.cos(q1 + q2), l1 * sp.sin(q1) + l2 * sp.sin(q1 + q2))
     w1, w2 = sp.diff(q1, t), sp.diff(q1 + q2, t)
     links = (m1 * speed2(*c1) / 2 + I1 * w1 ** 2 / 2 + m2 * speed2(*c2) / 2 + I2 * w2 ** 2 / 2
-             + mt * speed2(*tip) / 2)
+             + mt * speed2(*tip) / 2 + Ip * w2 ** 2 / 2)
     rotors = Jr * (sp.diff(th1, t) ** 2 + sp.diff(th2, t) ** 2) / 2
     springs = K * ((th1 - q1) ** 2 + (th2 - q2) ** 2) / 2
     forces = (0, 0, tau[0], tau[1])
@@ -112,7 +113,8 @@ def _random_robot(rng):
     return Robot(l1=l1, l2=l2, m1=rng.uniform(0.2, 3.0), m2=rng.uniform(0.2, 3.0),
                  lc1=rng.uniform(0.1, 0.9) * l1, lc2=rng.uniform(0.1, 0.9) * l2,
                  I1=rng.uniform(0.01, 0.3), I2=rng.uniform(0.01, 0.3), m_ee=rng.uniform(0.0, 0.5),
-                 Jr=rng.uniform(0.1, 5.0), K=10.0 ** rng.uniform(0.5, 4.0))
+                 Jr=rng.uniform(0.1, 5.0), K=10.0 ** rng.uniform(0.5, 4.0),
+                 payload_gyration=rng.uniform(0.0, 0.3))
 
 
 def _cases(seed, paper_robot):
@@ -128,7 +130,8 @@ def _cases(seed, paper_robot):
 
 def _params(model):
     r = model.robot
-    return (r.l1, r.l2, r.m1, r.m2, r.lc1, r.lc2, r.I1, r.I2, model.mt, r.Jr, r.K)
+    return (r.l1, r.l2, r.m1, r.m2, r.lc1, r.lc2, r.I1, r.I2, model.mt, r.Jr, r.K,
+            model.payload * r.payload_gyration ** 2)
 
 
 def _close(actual, expected, rtol=RTOL):

@@ -196,3 +196,19 @@ def test_runaway_state_and_bad_payload_exit_2(tmp_path, capsys):
     args[args.index('--payload') + 1] = '-1'
     assert main(args) == 2
     assert 'payload' in capsys.readouterr().err
+
+
+def test_a_span_beyond_the_limit_is_refused_before_integrating(tmp_path, capsys):
+    """Rows at t = 0 and t = 1e9 s (1e12 periods): exit 2 at once, naming the span and limit.
+
+    Reference: MAX_PERIODS = 1e6 control periods of 1 ms; 1000 s is the longest accepted.
+    """
+    import time
+
+    torques = _write(tmp_path / 'in.csv', [(0.0, 0.0, 0.0), (1e9, 0.0, 0.0)])
+    start = time.monotonic()
+    assert main(_args(tmp_path, torques)) == 2
+    assert time.monotonic() - start < 5.0
+    err = capsys.readouterr().err
+    assert 'span 1e+09 s' in err and 'more than the 1e+06' in err, err
+    assert not (tmp_path / 'out.csv').exists()

@@ -17,7 +17,8 @@ import pytest
 
 from fjr_controller.trial import run_trial
 from fjr_dlcc import study
-from fjr_dlcc.report import write_report, write_sweep_report
+from fjr_dlcc.report import write_report
+from fjr_dlcc.tradeoff_report import write_sweep_report
 
 PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
 PAPER = {'link_fl': '1.73', 'rotor_fl': '1.70', 'joint_fl': '1.57', 'feedforward': '0.67'}
@@ -229,13 +230,14 @@ def test_sweep_report(tmp_path):
 
     Reference: the synthetic sweep dict written here (the report only formats it).
     """
-    sweep = {'poles': [-5.0, -10.0, -20.0], 'studies': {
+    at = {'max_tip_error_at_dlcc_m': 0.0012, 'max_utilization_at_dlcc': 0.9991}
+    sweep = {'poles': [-5.0, -10.0, -20.0], 'r_p': 0.0079, 'studies': {
         key: {'link_fl': {'search_dlcc_kg': 1.7 + 0.01 * i, 'binding': 'actuator',
-                          'coefficient_dlcc_kg': 1.75},
+                          'coefficient_dlcc_kg': 1.75, **at},
               'joint_fl': {'search_dlcc_kg': 1.4 - 0.1 * i, 'binding': 'actuator',
-                           'coefficient_dlcc_kg': None},
+                           'coefficient_dlcc_kg': None, **at},
               'feedforward': {'search_dlcc_kg': 0.68, 'binding': 'accuracy',
-                              'coefficient_dlcc_kg': 0.776}}
+                              'coefficient_dlcc_kg': 0.776, **at}}
         for i, key in enumerate(('-5', '-10', '-20'))}}
     path = write_sweep_report(sweep, tmp_path)
     assert path == tmp_path / 'sweep.md'
@@ -249,3 +251,5 @@ def test_sweep_report(tmp_path):
         assert rows[key]['joint_fl [kg]'] == f'{1.4 - 0.1 * i:.3f} (actuator) / —'
         assert rows[key]['feedforward [kg]'] == '0.680 (accuracy) / 0.776'
         assert f'poles_{key}/report.md' in rows[key]['report']
+    errors = {r['pole [1/s]']: r for r in table_after(md, '## At the DLCC')}
+    assert errors['-10']['link_fl'] == '1.200 / 0.9991'

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from fjr_controller.trial import evaluate_samples, run_trial, setup_trial
-from fjr_dlcc import study
+from fjr_dlcc import study, tradeoffs
 from fjr_dlcc.coefficient import load_coefficients
 from fjr_dlcc.constraints import evaluate
 from fjr_sim.params import config_from_dict
@@ -234,6 +234,12 @@ def test_cli_study(full_study):
     (lambda text: text.replace('l1: 1.0 ', 'l1: -1.0 '), 'robot.l1'),
     (lambda text: text.replace('r_p: 0.0079', 'r_p: fast'), 'study.r_p'),
     (None, 'No such file'),
+    (lambda text: text + '    sensing: {position_noise: -1.0e-6}\n', 'sensing.position_noise'),
+    (lambda text: text + '    sensing: {delay_steps: -1}\n', 'sensing.delay_steps'),
+    (lambda text: text + '    robust: {draws: 4, K: 1.0}\n', 'robust.K = 1.0 is outside'),
+    (lambda text: text + '    robust: {draws: -1}\n', 'robust.draws'),
+    (lambda text: text.replace('methods: [link_fl, rotor_fl,', 'methods: [link_fl, link_fl,'),
+     'study.methods lists link_fl more than once'),
 ])
 def test_cli_bad_config_exits_2(tmp_path, edit, message):
     """A bad or missing config: exit status 2 and an error message naming the problem."""
@@ -270,7 +276,7 @@ def test_pole_sweep(full_study, paper_config, tmp_path):
     """
     config = reduced_config(paper_config)
     poles = [-10.0, -20.0]
-    sweep = study.run_pole_sweep(config, poles, tmp_path, show_progress=False)
+    sweep = tradeoffs.run_pole_sweep(config, poles, tmp_path, show_progress=False)
     assert json.loads((tmp_path / 'sweep.json').read_text()) == sweep
     assert sweep['poles'] == poles and list(sweep['studies']) == ['-10', '-20']
     assert (tmp_path / 'sweep_dlcc_vs_pole.png').read_bytes()[:8] == PNG_SIGNATURE
@@ -288,7 +294,13 @@ def test_pole_sweep(full_study, paper_config, tmp_path):
             c = summary['controllers'][method]
             assert values == {'search_dlcc_kg': c['search']['dlcc_kg'],
                               'binding': c['search']['binding'],
-                              'coefficient_dlcc_kg': c['coefficient']['dlcc_kg']}
+                              'coefficient_dlcc_kg': c['coefficient']['dlcc_kg'],
+                              'max_tip_error_at_dlcc_m': c['search']['max_tip_error_at_dlcc_m'],
+                              'max_utilization_at_dlcc': c['search']['max_utilization_at_dlcc']}
+            at_dlcc = next(t for t in c['search']['trials']
+                           if t['payload_kg'] == c['search']['dlcc_kg'] and t['passed'])
+            assert values['max_tip_error_at_dlcc_m'] == at_dlcc['max_tip_error_m']
+            assert values['max_utilization_at_dlcc'] == at_dlcc['max_utilization']
 
     fine = full_study.summary['controllers']
     for method, values in sweep['studies']['-10'].items():
@@ -300,9 +312,27 @@ def test_pole_sweep(full_study, paper_config, tmp_path):
 
     cfg_20 = replace(config, controller=replace(config.controller, poles=(-20.0,), gains=()))
     separate = study.study_method(cfg_20, 'link_fl')
-    assert sweep['studies']['-20']['link_fl'] == {
-        'search_dlcc_kg': separate.search.dlcc,
-        'binding': separate.search.failing.verdict.binding.name,
-        'coefficient_dlcc_kg': separate.coefficient.dlcc}
+    entry = sweep['studies']['-20']['link_fl']
+    assert (entry['search_dlcc_kg'], entry['binding'], entry['coefficient_dlcc_kg']) == (
+        separate.search.dlcc, separate.search.failing.verdict.binding.name,
+        separate.coefficient.dlcc)
     ff = [sweep['studies'][k]['feedforward'] for k in ('-10', '-20')]
     assert ff[0] == ff[1]
+
+
+def test_the_paper_study_is_unchanged_bit_for_bit(full_study):
+    """No plant error, exact sensing: every trial and DLCC as before truth and sensing existed.
+
+    Reference: test/golden/paper_study.json, written by `python -m fjr_dlcc.study --config
+    config/paper.yaml` at commit 9217821 (the landed main before this change); exact equality.
+    """
+    golden = json.loads((REPO / 'test' / 'golden' / 'paper_study.json').read_text())
+    for method, expected in golden['controllers'].items():
+        c = full_study.summary['controllers'][method]
+        assert c['search']['dlcc_kg'] == expected['search_dlcc_kg'], method
+        assert {k: c['coefficient'][k] for k in expected['coefficient']} == expected[
+            'coefficient'], method
+        trials = [[t['payload_kg'], t['purpose'], t['passed'], t['max_utilization'],
+                   t['utilization_joint'], t['utilization_time_s'], t['max_tip_error_m'],
+                   t['tip_error_time_s']] for t in c['search']['trials']]
+        assert trials == expected['trials'], method

@@ -413,3 +413,21 @@ def test_cli_reports_divergence(tmp_path):
     _, rows = read_csv(out)
     assert 1 < len(rows) < 5001
     assert np.all(np.isnan(rows[-1, 9:11]))
+
+
+@pytest.mark.parametrize('tool', ['fjr_controller.trial', 'fjr_sim.replay'])
+def test_an_output_in_a_missing_folder_fails_before_the_work(tmp_path, capsys, tool):
+    """--out /missing/dir/t.csv: exit 2 at once with the folder named, no traceback."""
+    import importlib
+    import time
+
+    main = importlib.import_module(tool).main
+    out = str(tmp_path / 'missing' / 'dir' / 't.csv')
+    args = (BASE_ARGS if tool == 'fjr_controller.trial' else [
+        '--config', 'config/paper.yaml', '--payload', '1.0', '--initial', '0,1,0,1,0,0,0,0',
+        '--torques', str(tmp_path / 'none.csv')]) + ['--out', out]
+    start = time.monotonic()
+    code = main(args)
+    assert code == 2 and time.monotonic() - start < 2.0
+    err = capsys.readouterr().err
+    assert f'the folder {tmp_path / "missing" / "dir"} does not exist' in err, err

@@ -1,0 +1,61 @@
+"""Where the searches run does not change a number: serial and a 2-worker Dask LocalCluster.
+
+Reference: the serial run in this process; equality of the whole summaries (exact). The cluster
+is a real dask.distributed LocalCluster of two single-threaded worker processes on 127.0.0.1.
+"""
+
+from dataclasses import replace
+
+import pytest
+
+from fjr_dlcc import parallel, study
+from fjr_dlcc.progress import Progress
+from fjr_sim.params import Robust, Sensing
+
+
+def small(config):
+    """rotor_fl and joint_fl, 3 draws with noise and model error, the first 2 s, coarse."""
+    return replace(
+        config, path=replace(config.path, duration=2.0),
+        controller=replace(config.controller, model_knows_payload=False, model_payload=0.0),
+        sensing=Sensing(delay_steps=1, velocity_noise=2e-5, seed=1),
+        robust=Robust(draws=3, seed=2, K=0.1, Jr=0.1),
+        study=replace(config.study, methods=('rotor_fl', 'joint_fl'), tolerance=0.05,
+                      payload_step=0.5, probe_steps=0))
+
+
+def test_two_dask_workers_give_the_serial_results(paper_config, tmp_path):
+    """run_and_report on a LocalCluster(2) and serially: identical summary.json bytes."""
+    config = small(paper_config)
+    serial = study.run_and_report(config, tmp_path / 'serial', show_progress=False)
+    cluster = parallel.executor(workers=2)
+    try:
+        assert cluster.workers == 2
+        distributed = study.run_and_report(config, tmp_path / 'dask', show_progress=False,
+                                           executor=cluster)
+    finally:
+        cluster.close()
+    assert distributed == serial
+    assert ((tmp_path / 'dask' / 'summary.json').read_bytes()
+            == (tmp_path / 'serial' / 'summary.json').read_bytes())
+
+
+def test_workers_below_one_are_refused():
+    """--workers 0 is refused before any cluster starts."""
+    with pytest.raises(ValueError, match='--workers = 0 must be at least 1'):
+        parallel.executor(workers=0)
+    assert isinstance(parallel.executor(workers=1), parallel.Serial)
+
+
+def test_the_progress_total_is_estimated_from_finished_searches():
+    """Tasks × guess at first; then what finished searches ran, the mean for the others.
+
+    Reference: the sums written out by hand.
+    """
+    bar = Progress(['nominal', 'nominal', 'draw', 'draw', 'draw'], guess=10, show=False)
+    assert bar._estimate() == 50
+    bar.task(0, 14)
+    assert bar._estimate() == 14 + 14 + 30
+    bar.task(2, 6)
+    bar.task(3, 8)
+    assert bar._estimate() == 14 + 14 + 6 + 8 + 7
