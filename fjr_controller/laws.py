@@ -4,7 +4,7 @@ Each law holds the controller's own model (`ArmModel`, whose payload may differ 
 one), a joint reference `reference(t) -> JointReference` and its gains (fjr_controller.gains).
 """
 
-from fjr_controller.reference import rotor_reference
+from fjr_controller.reference import CachedReference, rotor_reference, rotor_reference_table
 from fjr_sim.state import State
 
 
@@ -56,10 +56,12 @@ class RotorFL:
     def __init__(self, model, reference, gains):
         self.model, self.reference = model, reference
         self.kp, self.kd = gains
+        self._table = (rotor_reference_table(model.robot, model.payload, reference)
+                       if isinstance(reference, CachedReference) else {})
 
     def torque(self, t, x):
         """Torque [N·m] at time t [s] and state x."""
-        rr = rotor_reference(self.model, self.reference(t))
+        rr = self._table.get(t) or rotor_reference(self.model, self.reference(t))
         q1, q2, th1, th2, _, _, dth1, dth2 = x
         K, Jr, kp, kd = self.model.K, self.model.Jr, self.kp, self.kd
         v1 = rr.ddth[0] - kd * (dth1 - rr.dth[0]) - kp * (th1 - rr.th[0])

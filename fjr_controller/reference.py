@@ -5,9 +5,11 @@ so th_d = q_d + s/K, θ̇_d = q̇_d + ṡ/K, θ̈_d = q̈_d + s̈/K, and the nom
 torque is Jr·θ̈_d + s.
 """
 
+import functools
 from typing import NamedTuple
 
 from fjr_sim.clock import sample_count, sample_time
+from fjr_sim.dynamics import ArmModel
 
 
 class CachedReference:
@@ -25,6 +27,10 @@ class CachedReference:
         """Joint reference at t [s]."""
         cached = self._cache.get(t)
         return cached if cached is not None else self.path.reference(t)
+
+    def samples(self):
+        """(t, JointReference) at every control sample, in time order."""
+        return self._cache.items()
 
 
 class RotorReference(NamedTuple):
@@ -61,3 +67,14 @@ class HoldAfterEnd:
     def __call__(self, t):
         """Joint reference at t [s]: the path's up to T, then the end pose with no motion."""
         return self.reference(t) if t <= self.duration else self._hold
+
+
+@functools.lru_cache(maxsize=8)
+def rotor_reference_table(robot, payload, reference):
+    """{t: RotorReference} of the model ArmModel(robot, payload) at every sample of `reference`.
+
+    Cached: trials whose controller model does not change (a model payload that is not the true
+    one) share one table.
+    """
+    model = ArmModel(robot, payload)
+    return {t: rotor_reference(model, r) for t, r in reference.samples()}

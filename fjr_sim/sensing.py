@@ -40,12 +40,12 @@ class Sensor:
     def _normals(self, k):
         block, row = divmod(k, BLOCK)
         while len(self._blocks) <= block:
-            self._blocks.append(self._rng.standard_normal((BLOCK, len(STATE_NAMES))))
+            self._blocks.append(self._rng.standard_normal((BLOCK, len(STATE_NAMES))).tolist())
         return self._blocks[block][row]
 
     def _measure(self, k, x):
         n = self._normals(k)
-        noisy = [xi + s * float(ni) for xi, s, ni in zip(x, self._sigma, n)]
+        noisy = [xi + s * ni for xi, s, ni in zip(x, self._sigma, n)]
         res = self.spec.encoder_resolution
         if res > 0.0:
             for i in range(ANGLES):
