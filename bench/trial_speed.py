@@ -63,7 +63,7 @@ def path_cache_cost(config, repeat):
 def trial_phases(config, payload):
     """Wall times [s] of setup, lockstep loop and evaluation of one trial, and its samples."""
     t_setup, setup = timed(setup_trial, config, payload)
-    t_loop, (states, commands, reason) = timed(simulate, setup)
+    t_loop, (states, commands, reason, _) = timed(simulate, setup)
     t_eval, trial = timed(evaluate_samples, setup, states, commands, reason)
     return t_setup, t_loop, t_eval, len(trial.t)
 
@@ -143,7 +143,7 @@ def main(argv=None):
             nonlocal count
             count += 1
 
-        t_study, results = timed(run_study, config, run_trial, None, counter)
+        t_study, (results, _) = timed(run_study, config, run_trial, counter)
         per = {r.method: len(r.records) for r in results}
         expected = sum(per[m] * best_trial[m] for m in methods)
         line = row('study, run_study (trials only)', t_study, None, 1,
