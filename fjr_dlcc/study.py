@@ -1,4 +1,4 @@
-"""The DLCC study: every method of a config, by search and by the coefficient method, and a report.
+r"""The DLCC study: every method of a config, by search and by the coefficient method, a report.
 
     python -m fjr_dlcc.study --config config/paper.yaml --out results/paper
     python -m fjr_dlcc.study --config config/paper.yaml --config config/robust.yaml \
