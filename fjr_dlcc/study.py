@@ -304,14 +304,19 @@ def run_and_report(config, out, runner=run_trial, on_trial=None, show_progress=T
     In process the nominal trials are kept as .npz under out/trials/ (the ROS supervisor passes
     its own `trials` keeper and `on_trial` instead). Returns the summary.
     """
-    from fjr_dlcc.report import write_report
-
     out = Path(out)
     store.claim(out, config, fresh)
     in_process = runner is run_trial and trials is None
     nominal, robust = run_study(config, runner, on_trial, executor, show_progress,
                                 str(out) if in_process else '', trials,
                                 store.DrawStore(out / store.DRAWS))
+    return report_study(config, nominal, robust, out)
+
+
+def report_study(config, nominal, robust, out):
+    """Write out/summary.json and the report of a finished study; returns the summary."""
+    from fjr_dlcc.report import write_report
+
     for result in nominal:
         for record in result.records:
             record.recording = store.relative(record.recording, out)

@@ -38,6 +38,17 @@ def _curve(ax, xs, entries, method, key='search_dlcc_kg', binding='binding', das
                 mfc='white' if dashed else color)
 
 
+def _finish(fig, ax, xlabel, ylabel, title, path):
+    """Label, grid and legend a one-panel figure, then save it to `path`."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=8)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc='best')
+    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.12, top=0.92)
+    return save(fig, path)
+
+
 def plot_sweep(sweep, path):
     """DLCC (and robust DLCC) and the tip error at the DLCC against the pole, per method."""
     poles = list(sweep['poles'])
@@ -135,14 +146,10 @@ def plot_optimal_poles(optimal, path):
         ax.plot(m['optimal_pole'], m['dlcc_kg'], '*', color=METHOD_COLORS.get(method), ms=16,
                 mec='black', label=f"{method} optimum {m['optimal_pole']:.2f} s⁻¹: "
                                    f"{m['dlcc_kg']:.3f} kg")
-    ax.set_xlabel('closed-loop pole [1/s]')
-    ax.set_ylabel('robust DLCC [kg]' if any(m['robust'] for m in optimal['methods'].values())
-                  else 'DLCC [kg]')
-    ax.set_title(f'DLCC at the poles evaluated ({BINDING_NOTE})', fontsize=8)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc='best')
-    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.12, top=0.92)
-    return save(fig, path)
+    robust = any(m['robust'] for m in optimal['methods'].values())
+    ylabel = 'robust DLCC [kg]' if robust else 'DLCC [kg]'
+    return _finish(fig, ax, 'closed-loop pole [1/s]', ylabel,
+                   f'DLCC at the poles evaluated ({BINDING_NOTE})', path)
 
 
 def write_optimal_poles_report(optimal, out):
@@ -198,13 +205,8 @@ def plot_duration(sweep, path):
         for method, s in sweep['shortest'].items():
             if s['duration_s'] is not None:
                 ax.axvline(s['duration_s'], color=METHOD_COLORS.get(method), ls=':', lw=0.8)
-    ax.set_xlabel('path duration T [s] (same path, time scaled)')
-    ax.set_ylabel('DLCC [kg]')
-    ax.set_title(f'payload against cycle time ({BINDING_NOTE})', fontsize=8)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc='best')
-    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.12, top=0.92)
-    return save(fig, path)
+    return _finish(fig, ax, 'path duration T [s] (same path, time scaled)', 'DLCC [kg]',
+                   f'payload against cycle time ({BINDING_NOTE})', path)
 
 
 def write_duration_report(sweep, out):

@@ -29,7 +29,7 @@ from fjr_controller.trial import run_trial
 from fjr_dlcc import store
 from fjr_dlcc.constraints import evaluate
 from fjr_dlcc.parallel import Serial
-from fjr_dlcc.study import run_tasks, split_results, study_tasks, summarize
+from fjr_dlcc.study import report_study, run_tasks, split_results, study_tasks
 from fjr_sim import files
 from fjr_sim.params import ConfigError
 from fjr_sim.truth import draw_config
@@ -97,7 +97,6 @@ def _finite(value):
 
 def run_pole_sweep(config, poles, out, executor=None, show_progress=True, fresh=False):
     """The study at each pole location, each in out/poles_<p>/ with its report; out/sweep.*."""
-    from fjr_dlcc.report import write_report
     from fjr_dlcc.tradeoff_report import write_sweep_report
 
     out = Path(out)
@@ -109,12 +108,7 @@ def run_pole_sweep(config, poles, out, executor=None, show_progress=True, fresh=
     results = study_many(configs, executor, show_progress, folders, 'pole sweep')
     sweep = {'poles': list(poles), 'r_p': config.study.r_p, 'studies': {}}
     for p, cfg, folder, (nominal, draws) in zip(poles, configs, folders, results):
-        for result in nominal:
-            for record in result.records:
-                record.recording = store.relative(record.recording, folder)
-        summary = summarize(cfg, nominal, draws)
-        files.write_text(folder / 'summary.json', json.dumps(summary, indent=2) + '\n')
-        write_report(summary, nominal, folder)
+        report_study(cfg, nominal, draws, folder)
         sweep['studies'][f'{p:g}'] = {r.method: point_entry(r, draws.get(r.method))
                                       for r in nominal}
     files.write_text(out / 'sweep.json', json.dumps(sweep, indent=2) + '\n')
