@@ -59,3 +59,31 @@ def test_the_progress_total_is_estimated_from_finished_searches():
     bar.task(2, 6)
     bar.task(3, 8)
     assert bar._estimate() == 14 + 14 + 6 + 8 + 7
+
+
+def test_the_cli_joins_an_existing_scheduler(paper_config, tmp_path):
+    """`--scheduler ADDRESS` runs the searches on a cluster started elsewhere (here).
+
+    Reference: run_and_report serially in this process; equal summaries.
+    """
+    import json
+    import os
+    from pathlib import Path
+    import subprocess
+    import sys
+
+    from distributed import LocalCluster
+    import yaml
+
+X
+    path.write_text(yaml.safe_dump({'/**': {'ros__parameters': config.to_dict()}}))
+    repo = Path(__file__).resolve().parent.parent
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host='127.0.0.1',
+                      dashboard_address=None) as cluster:
+        done = subprocess.run(
+            [sys.executable, '-m', 'fjr_dlcc.study', '--config', str(path), '--out',
+             str(tmp_path / 'joined'), '--scheduler', cluster.scheduler_address,
+             '--no-progress'], cwd=repo, capture_output=True, text=True, timeout=300,
+            env=dict(os.environ, PYTHONPATH=str(repo), MPLBACKEND='Agg'))
+    assert done.returncode == 0, done.stderr
+    assert json.loads((tmp_path / 'joined' / 'summary.json').read_text()) == serial
