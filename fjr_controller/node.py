@@ -6,16 +6,22 @@ differently), answers each state with `[tau1, tau2]` [N·m] on `/effort_controll
 of `controller.method`. Path time is the state's stamp minus the stamp of the first state after
 start or `~/reset`; past the path's end the law holds the final pose. Parameter changes take
 effect at `~/reset`.
+
+Every command is tagged with this instance of the controller: `layout.dim` holds one dimension
+labelled `<fully qualified node name>#<random instance token>` (size 2, stride 2; ros2_control's
+forward_command_controller ignores the layout). `~/reset` answers with the label, so that the
+supervisor can tell the plant which commands to integrate (its `command_source` parameter).
 """
 
 from dataclasses import replace
 import math
 import os
+import secrets
 
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 from std_srvs.srv import Trigger
 
 from fjr_controller.laws import make_law
@@ -27,7 +33,9 @@ from fjr_sim.node import (
     LARGEST,
     RELIABLE,
     SubscriptionLoop,
+    accept_integers_for_doubles,
     config_sections_from_parameters,
+    declare,
     declare_config_parameters,
     load_defaults,
     parameter_value,
@@ -44,6 +52,13 @@ from fjr_sim.state import (
     state_from_joints,
 )
 
+TAG_PREFIX = 'commands tagged '  # in the ~/reset answer, before the label
+
+
+def tag_of(reset_message):
+    """The command label in a controller's `~/reset` answer, or '' if it names none."""
+    return reset_message.rpartition(TAG_PREFIX)[2] if TAG_PREFIX in reset_message else ''
+
 
 class ControllerNode(Node):
     """One control law of the paper over ROS."""
@@ -55,15 +70,19 @@ class ControllerNode(Node):
         self.get_logger().info(f'{DISCOVERY_RANGE}={os.environ.get(DISCOVERY_RANGE, "")}')
         self._defaults = load_defaults(self)
         declare_config_parameters(self, self.SECTIONS, self._defaults)
-        self.declare_parameter('payload', 0.0, ParameterDescriptor(
+        declare(self, 'payload', 0.0, ParameterDescriptor(
             description="payload the arm carries [kg], used by the controller's model when "
                         'controller.model_knows_payload, range [0, inf)',
             floating_point_range=[FloatingPointRange(from_value=0.0, to_value=LARGEST)]))
-        self.declare_parameter('joints', list(LINK_JOINTS), ParameterDescriptor(
+        declare(self, 'joints', list(LINK_JOINTS), ParameterDescriptor(
             description='link joint names on /joint_states (joint 1, joint 2)'))
-        self.declare_parameter('rotor_joints', list(ROTOR_JOINTS), ParameterDescriptor(
+        declare(self, 'rotor_joints', list(ROTOR_JOINTS), ParameterDescriptor(
             description='rotor joint names on /joint_states (joint 1, joint 2)'))
+        accept_integers_for_doubles(self)
         self.add_on_set_parameters_callback(refusing_invalid(self._build))
+        self.label = f'{self.get_fully_qualified_name()}#{secrets.token_hex(4)}'
+        self._command = Float64MultiArray(layout=MultiArrayLayout(
+            dim=[MultiArrayDimension(label=self.label, size=2, stride=2)]))
         self._command_pub = self.create_publisher(Float64MultiArray, COMMAND_TOPIC, RELIABLE)
         self._loop = SubscriptionLoop(self)
         self._loop.subscribe(JointState, '/joint_states', self._on_state, RELIABLE)
@@ -71,7 +90,8 @@ class ControllerNode(Node):
         self._indices = {}
         self._configure()
         self._loop.start()
-        self.get_logger().info(f'controller ready: {self._method}, gains {list(self._gains)}')
+        self.get_logger().info(f'controller ready: {self._method}, gains {list(self._gains)}, '
+                               f'commands tagged {self.label}')
 
     def destroy_node(self):
         """Stop the subscription thread, then destroy the node."""
@@ -106,7 +126,7 @@ class ControllerNode(Node):
             response.success, response.message = False, str(error)
             return response
         response.success = True
-        response.message = f'{self._method}, gains {list(self._gains)}'
+        response.message = f'{self._method}, gains {list(self._gains)}, {TAG_PREFIX}{self.label}'
         return response
 
     def _on_state(self, msg):
@@ -137,7 +157,8 @@ class ControllerNode(Node):
             self.get_logger().error(f'the law gave non-finite torques ({tau1}, {tau2}) at t = '
                                     f'{t:.6g} s: not sent', throttle_duration_sec=1.0)
             return
-        self._command_pub.publish(Float64MultiArray(data=[tau1, tau2]))
+        self._command.data = [tau1, tau2]
+        self._command_pub.publish(self._command)
 
 
 def main(args=None):

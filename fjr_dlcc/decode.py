@@ -1,4 +1,4 @@
-"""Fast CDR decoders of the two message types the supervisor reads back every control step.
+"""Fast CDR decoders of the message types the supervisor reads back every control step.
 
 Little-endian CDR with the 4-byte encapsulation header; alignment counts from its end. Checked
 against rclpy's deserialize_message in test_decode.
@@ -71,15 +71,24 @@ def decode_clock(data):
     return sec * 1_000_000_000 + nanosec
 
 
-def decode_float64_multi_array(data):
-    """std_msgs/msg/Float64MultiArray → its data (the layout is skipped)."""
+def decode_command(data):
+    """std_msgs/msg/Float64MultiArray → (label of its first layout dimension or '', its data).
+
+    The label is the tag fjr's controller puts on its commands (fjr_controller.node).
+    """
     try:
         r = _Reader(data)
+        labels = []
         for _ in range(r.u32()):  # layout.dim: label, size, stride
-            r.string()
+            labels.append(r.string())
             r.u32()
             r.u32()
         r.u32()  # layout.data_offset
-        return r.float64s()
+        return (labels[0] if labels else ''), r.float64s()
     except (struct.error, UnicodeDecodeError) as error:
         raise DecodeError(f'not a std_msgs/msg/Float64MultiArray: {error}') from error
+
+
+def decode_float64_multi_array(data):
+    """std_msgs/msg/Float64MultiArray → its data (the layout is skipped)."""
+    return decode_command(data)[1]

@@ -6,6 +6,15 @@ What `ros2 launch fjr study.launch.py` does with a full ROS 2 install (launch/),
 that have only the Python wheels: each executable is resolved through the ament index exactly as
 `ros2 run fjr <exe>` does (`<prefix of fjr>/lib/fjr/<exe>`), started with the same parameters
 file, and stopped when the supervisor exits; the exit code is the supervisor's.
+
+The bags folder is checked before anything starts (fjr_dlcc.resume). While the study runs, every
+process is watched: one that exits, or stays stopped (SIGSTOP) for STOPPED_S, ends the study,
+named with how it ended (`plant killed by SIGKILL`); the supervisor, told by SIGTERM, names the
+trial it interrupted. SIGINT, SIGTERM and SIGHUP to this process end the study the same way
+(the supervisor gets the same signal). Every process is gone within STOP_S of wall time.
+
+Exit codes: the supervisor's (0 done, 1 a trial could not be run, 2 bad configuration or bags
+folder), 1 if a process of the study died or stopped, 128 + n if this process got signal n.
 """
 
 import argparse
@@ -15,11 +24,17 @@ from pathlib import Path
 import signal
 import subprocess
 import sys
+import time
 
+from fjr_dlcc.resume import StudyFolderError, check_study_folder
 from fjr_sim.params import ConfigError, default_config_path, load_config
 
 DISCOVERY_RANGE = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
 PR_SET_PDEATHSIG = 1
+POLL_S = 0.05  # how often the processes are looked at [s]
+STOPPED_S = 1.0  # a process stopped (state T) this long counts as not answering [s]
+STOP_S = (2.5, 1.0, 1.0)  # waits after the first signal, SIGTERM and SIGKILL when stopping [s]
+SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 class ExecutableNotFoundError(LookupError):
@@ -57,14 +72,96 @@ def start(name, ros_args, env):
 
 def stop(process, timeout=5.0):
     """SIGINT (as Ctrl-C in a launch), then SIGTERM, then SIGKILL."""
-    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-        if process.poll() is not None:
-            return
-        process.send_signal(sig)
+    stop_all([process], (timeout, timeout, timeout))
+
+
+def stop_all(processes, waits=STOP_S, first=None):
+    """End every process: `first` signal (else SIGINT), then SIGTERM, then SIGKILL.
+
+    `first` maps a process to the signal it gets first. A stopped process is continued after
+    each signal, so that it can handle it. `waits` [s] follow each round; all at once.
+    """
+    first = first or {}
+    for round_, wait in enumerate(waits):
+        running = [p for p in processes if p.poll() is None]
+        for process in running:
+            signum = ((first.get(process, signal.SIGINT), signal.SIGTERM, signal.SIGKILL)
+                      [round_])
+            try:
+                process.send_signal(signum)
+                process.send_signal(signal.SIGCONT)
+            except ProcessLookupError:
+                pass
+        deadline = time.monotonic() + wait
+        while running and time.monotonic() < deadline:
+            running = [p for p in running if p.poll() is None]
+            time.sleep(0.01)
+
+
+def how_it_ended(returncode):
+    """'exited with code 2' or 'killed by SIGKILL' of a Popen returncode."""
+    if returncode < 0:
         try:
-            process.wait(timeout)
-        except subprocess.TimeoutExpired:
-            continue
+            return f'killed by {signal.Signals(-returncode).name}'
+        except ValueError:
+            return f'killed by signal {-returncode}'
+    return f'exited with code {returncode}'
+
+
+def is_stopped(pid):
+    """Whether process `pid` is stopped (state T: SIGSTOP, SIGTSTP), from /proc."""
+    try:
+        stat = Path(f'/proc/{pid}/stat').read_text()
+    except OSError:
+        return False
+    return stat.rpartition(')')[2].split()[0] == 'T'
+
+
+class Signalled:
+    """The first of SIGINT, SIGTERM, SIGHUP this process gets (handlers only note it)."""
+
+    def __init__(self):
+        self.signum = None
+        for signum in SIGNALS:
+            signal.signal(signum, self._note)
+
+    def _note(self, signum, frame):
+        if self.signum is None:
+            self.signum = signum
+
+
+def watch(named, supervisor, signalled):
+    """Until the supervisor exits, a process dies or stops, or a signal came; returns code.
+
+    `named` maps each Popen to its name. Prints what ended the study unless it is the
+    supervisor's own exit.
+    """
+    stopped_since = {}
+    while signalled.signum is None:
+        code = supervisor.poll()
+        if code is not None:
+            if code < 0:
+                print(f'error: dlcc {how_it_ended(code)} (pid {supervisor.pid}); the study '
+                      'is stopped', file=sys.stderr, flush=True)
+                return 1
+            return code
+        now = time.monotonic()
+        for process, name in named.items():
+            if process is not supervisor and process.poll() is not None:
+                print(f'error: {name} {how_it_ended(process.returncode)} (pid {process.pid}); '
+                      'the study is stopped', file=sys.stderr, flush=True)
+                return 1
+            if not is_stopped(process.pid):
+                stopped_since.pop(process, None)
+            elif now - stopped_since.setdefault(process, now) >= STOPPED_S:
+                print(f'error: {name} is stopped (SIGSTOP?) for {STOPPED_S:g} s (pid '
+                      f'{process.pid}); the study is stopped', file=sys.stderr, flush=True)
+                return 1
+        time.sleep(POLL_S)
+    name = signal.Signals(signalled.signum).name
+    print(f'interrupted by {name}: stopping the study (the supervisor names the trial)',
+          file=sys.stderr, flush=True)
+    return 128 + signalled.signum
 
 
 def main(argv=None):
@@ -75,12 +172,16 @@ def main(argv=None):
                         help='ROS 2 parameters YAML for all three nodes (default: paper.yaml)')
     parser.add_argument('--out', default='', help='report folder (default results/<study>)')
     parser.add_argument('--bags', default='bags', help='recordings root (default bags)')
+    parser.add_argument('--fresh', action='store_true',
+                        help="start over: remove this study's recordings first (default: a "
+                             'rerun reuses every trial already recorded)')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
     args = parser.parse_args(argv)
+    signalled = Signalled()
     try:
-        load_config(args.config)
+        check_study_folder(args.bags, load_config(args.config), args.fresh)
         names = [executable(n) for n in ('plant', 'controller', 'dlcc')]
-    except (ConfigError, OSError, ExecutableNotFoundError) as error:
+    except (ConfigError, StudyFolderError, OSError, ExecutableNotFoundError) as error:
         print(f'error: {error}', file=sys.stderr)
         return 2
     env = dict(os.environ)
@@ -88,22 +189,26 @@ def main(argv=None):
     common = ['--params-file', args.config, '-p', 'use_sim_time:=true']
     print(f'starting {", ".join(str(n) for n in names)} ({DISCOVERY_RANGE}='
           f'{env[DISCOVERY_RANGE]}, ROS_DOMAIN_ID={env.get("ROS_DOMAIN_ID", "0")})', flush=True)
-    processes = []
+    named = {}
+    supervisor = None
+    code = 0
     try:
-        processes.append(start('plant', common, env))
-        processes.append(start('controller', common, env))
-        options = ['-p', f'bags:={args.bags}', '-p',
-                   f'progress:={str(not args.no_progress).lower()}']
+        named[start('plant', common, env)] = 'plant'
+        named[start('controller', common, env)] = 'controller'
+        options = ['-p', f'bags:={args.bags}', '-p', f'fresh:={str(args.fresh).lower()}',
+                   '-p', f'progress:={str(not args.no_progress).lower()}']
         if args.out:
             options += ['-p', f'out:={args.out}']
-        supervisor = start('dlcc', [*common, *options], env)
-        processes.append(supervisor)
-        code = supervisor.wait()
-    except KeyboardInterrupt:
-        code = 130
+        if signalled.signum is None:
+            supervisor = start('dlcc', [*common, *options], env)
+            named[supervisor] = 'dlcc'
+            code = watch(named, supervisor, signalled)
+        else:
+            code = 128 + signalled.signum
     finally:
-        for process in reversed(processes):
-            stop(process)
+        # The supervisor first hears the signal this process got (SIGTERM if a node failed).
+        first = {supervisor: signal.Signals(signalled.signum or signal.SIGTERM)}
+        stop_all(list(named), first=first)
     return code
 
 

@@ -1,40 +1,64 @@
 """The DLCC supervisor node (`ros2 run fjr dlcc`): the study of fjr_dlcc.study over ROS.
 
-For each trial it sets payload, method, gains and initial state on the plant and controller
-nodes (SetParametersAtomically), resets both and starts the plant (std_srvs/Trigger), captures
-`/joint_states`, `/effort_controller/commands`, `/clock` and `/diagnostics` as they flow, waits
-for the plant's end-of-trial diagnostic, evaluates the trial with the same engine as the
-in-process study, and records it as a rosbag2 folder under `bags/<study>/`. When every method is
-done it writes summary.json and the report, then exits (0 on success).
+For each trial it sets payload, method, gains and initial state on the controller and plant
+nodes (SetParametersAtomically), resets the controller (its answer names the tag of its
+commands) and the plant (told to integrate that tag only: its `command_source`), starts the
+plant (std_srvs/Trigger), captures `/joint_states`, `/effort_controller/commands`, `/clock` and
+`/diagnostics` as they flow, waits for the plant's end-of-trial diagnostic, evaluates the trial
+with the same engine as the in-process study, and records it as a rosbag2 folder under
+`bags/<study>/`. When every method is done it writes summary.json and the report, then exits.
+
+What it does when something goes wrong (README, "Faults and guarantees"):
+
+* the graph: before the study exactly one plant, one controller and one supervisor, and no other
+  publisher on `/joint_states` or the command topic (a second node of one of these names is
+  waited for up to GHOST_S: a SIGKILLed node stays in the graph until its DDS lease ends), else
+  it refuses, naming them; checked again before every trial;
+* interference: commands of another publisher (counted by the plant, or captured here) make the
+  trial `interfered`: recorded with that outcome and no verdict, never counted; the study ends;
+* liveness: while a trial runs or a node is asked, no progress for `stall_timeout` seconds makes
+  it ask both nodes (get_parameters, PING_S); one that does not answer ends the study, named
+  with the trial, which is not recorded;
+* SIGINT, SIGTERM, SIGHUP end the study at once (a recording being written is finished first);
+* a rerun with the same configuration and bags folder reuses every complete recording
+  (fjr_dlcc.resume); a different configuration is refused unless `fresh`.
+
+Exit codes: 0 done, 1 a trial could not be run (node lost, interference, refusal), 2 bad
+configuration or bags folder, 128 + n interrupted by signal n.
 """
 
+from contextlib import contextmanager, nullcontext
 from dataclasses import replace
 import json
-import math
 import os
 from pathlib import Path
+import shutil
+import signal
 import sys
 import threading
 import time
+from typing import NamedTuple
 
 from diagnostic_msgs.msg import DiagnosticArray
 from diagnostic_msgs.msg import DiagnosticStatus as StatusMsg
-from rcl_interfaces.msg import ParameterDescriptor
-from rcl_interfaces.srv import SetParametersAtomically
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rcl_interfaces.srv import GetParameters, SetParametersAtomically
 import rclpy
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
+from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 import yaml
 
-from fjr_controller.trial import evaluate_samples, setup_trial
-from fjr_dlcc.decode import decode_clock, decode_float64_multi_array, decode_joint_state
+from fjr_controller.node import tag_of
+from fjr_controller.trial import setup_trial
+from fjr_dlcc.decode import decode_clock, decode_command
 from fjr_dlcc.recorder import (
     ERROR,
     OK,
@@ -44,21 +68,32 @@ from fjr_dlcc.recorder import (
     encode_diagnostic_array,
     encode_point_stamped,
 )
+from fjr_dlcc.resume import (
+    StudyFolderError,
+    evaluate_recorded,
+    prepare_study_folder,
+    recorded_trial,
+    trial_folder_name,
+)
 from fjr_dlcc.study import print_table, run_and_report
 from fjr_sim import __version__
 from fjr_sim.node import (
     COMMAND_TOPIC,
     DISCOVERY_RANGE,
+    LARGEST,
     RELIABLE,
     SubscriptionLoop,
+    accept_integers_for_doubles,
     config_sections_from_parameters,
+    declare,
     declare_config_parameters,
     ensure_localhost_discovery,
+    fully_qualified,
     load_defaults,
+    publisher_names,
 )
 from fjr_sim.params import SECTIONS, ConfigError
 from fjr_sim.path import PathError
-from fjr_sim.state import joint_indices, state_from_joints
 
 PLANT_SECTIONS = ('robot', 'motor', 'path', 'controller', 'plant')
 QOS = QosProfile(depth=RELIABLE.depth)  # as the nodes offer them: reliable, volatile
@@ -71,10 +106,75 @@ TOPICS = {
     '/fjr/tip': 'geometry_msgs/msg/PointStamped',
     '/fjr/tip_desired': 'geometry_msgs/msg/PointStamped',
 }
+SERVICE_TIMEOUT_S = 10.0  # longest wait for a service answer from a node that answers pings
+PING_S = 1.5  # wait for a node's get_parameters answer before it counts as not answering [s]
+WATCH_S = 0.05  # how often a running trial's progress is looked at [s]
+GHOST_S = 25.0  # wait for a second node of our names to leave the graph [s] (Fast DDS: 20 s)
 
 
 class TrialError(RuntimeError):
     """The nodes did not run a trial (a service refused or timed out)."""
+
+
+class NodeLostError(TrialError):
+    """The plant or the controller stopped answering."""
+
+
+class InterferedError(TrialError):
+    """Another node publishes on the study's topics, or its commands reached the plant."""
+
+
+class Interrupted(BaseException):
+    """SIGINT, SIGTERM or SIGHUP ends the study; raised in the main thread."""
+
+    def __init__(self, signum):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+class Interruption:
+    """Turns the first SIGINT, SIGTERM or SIGHUP into Interrupted in the main thread.
+
+    Inside `deferred()` (a recording being written) it is raised when the block ends; after
+    `hold()` (the shutdown has begun) signals are only noted.
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+    def __init__(self):
+        self.signum = None
+        self._depth = 0
+        self._done = False
+
+    def install(self):
+        """Handle the signals from now on (call from the main thread)."""
+        for signum in self.SIGNALS:
+            signal.signal(signum, self._handle)
+
+    def hold(self):
+        """From now on only note signals."""
+        self._done = True
+
+    @contextmanager
+    def deferred(self):
+        """A block that a signal does not interrupt; it is raised as the block ends."""
+        self._depth += 1
+        try:
+            yield
+        finally:
+            self._depth -= 1
+        self._raise()
+
+    def _handle(self, signum, frame):
+        if self.signum is None:
+            self.signum = signum
+        if not self._depth:
+            self._raise()
+
+    def _raise(self):
+        if self.signum is not None and not self._done:
+            self._done = True
+            raise Interrupted(self.signum)
 
 
 def section_parameters(config, sections):
@@ -109,26 +209,49 @@ class Capture:
         self.run_id = None
 
 
+class Recorded(NamedTuple):
+    """What a trial's recording holds: serialized messages and the evaluated Trial."""
+
+    setup: object  # fjr_controller.trial.TrialSetup
+    states: list  # serialized JointStates, k = 0 … n − 1
+    commands: list  # the controller's serialized commands the plant applied
+    clock: list
+    diagnostics: list  # the plant's end-of-trial DiagnosticArray
+    trial: object  # fjr_controller.trial.Trial
+
+
 class SupervisorNode(Node):
     """Runs the DLCC study over the plant and controller nodes."""
 
-    def __init__(self):
+    def __init__(self, interruption=None):
         super().__init__('dlcc')
         self.get_logger().info(f'{DISCOVERY_RANGE}={os.environ.get(DISCOVERY_RANGE, "")}')
         self._defaults = load_defaults(self)
         declare_config_parameters(self, tuple(SECTIONS), self._defaults)
-        self.declare_parameter('out', '', ParameterDescriptor(
+        declare(self, 'out', '', ParameterDescriptor(
             description='folder of summary.json and the report; empty: results/<study.name>'))
-        self.declare_parameter('bags', 'bags', ParameterDescriptor(
-            description='folder of the recordings: <bags>/<study.name>/<trial>/'))
-        self.declare_parameter('plant', 'plant', ParameterDescriptor(
+        declare(self, 'bags', 'bags', ParameterDescriptor(
+            description='folder of the recordings: <bags>/<study.name>/<trial>/; its parent '
+                        'must exist'))
+        declare(self, 'fresh', False, ParameterDescriptor(
+            description="start over: remove this study's recordings in <bags>/<study.name>/ "
+                        'first (otherwise a rerun reuses every complete one)'))
+        declare(self, 'plant', 'plant', ParameterDescriptor(
             description='name of the plant node'))
-        self.declare_parameter('controller', 'controller', ParameterDescriptor(
+        declare(self, 'controller', 'controller', ParameterDescriptor(
             description='name of the controller node'))
-        self.declare_parameter('trial_timeout', 120.0, ParameterDescriptor(
+        declare(self, 'trial_timeout', 120.0, ParameterDescriptor(
             description='wall time one trial may take [s]'))
-        self.declare_parameter('progress', True, ParameterDescriptor(
+        declare(self, 'stall_timeout', 2.0, ParameterDescriptor(
+            description='wall time without progress (a new state or command during a trial, '
+                        'an answer to a request) before the supervisor checks that the plant '
+                        'and controller still answer [s], range (0, inf)',
+            floating_point_range=[FloatingPointRange(from_value=1e-3, to_value=LARGEST)]))
+        declare(self, 'progress', True, ParameterDescriptor(
             description='show a progress bar of the trials'))
+        accept_integers_for_doubles(self)
+        self._deferred = interruption.deferred if interruption else nullcontext
+        self.activity = 'while starting'  # what an interruption or a lost node interrupts
         self._capture = None
         self._loop = SubscriptionLoop(self)
         for topic, kind, callback in (
@@ -138,17 +261,28 @@ class SupervisorNode(Node):
             self._loop.subscribe(kind, topic, callback, RELIABLE, raw=True)
         self.create_subscription(
             DiagnosticArray, '/diagnostics', self._on_diagnostics, RELIABLE, raw=True)
-        plant = self.get_parameter('plant').value
-        controller = self.get_parameter('controller').value
-        self._plant_params = self.create_client(
-            SetParametersAtomically, f'/{plant}/set_parameters_atomically')
-        self._controller_params = self.create_client(
-            SetParametersAtomically, f'/{controller}/set_parameters_atomically')
-        self._plant_reset = self.create_client(Trigger, f'/{plant}/reset')
-        self._plant_start = self.create_client(Trigger, f'/{plant}/start')
-        self._plant_stop = self.create_client(Trigger, f'/{plant}/stop')
-        self._controller_reset = self.create_client(Trigger, f'/{controller}/reset')
-        self._last = None
+        self._names = {role: f'/{self.get_parameter(role).value}'
+                       for role in ('plant', 'controller')}
+        self._ping = {role: self.create_client(GetParameters, f'{name}/get_parameters')
+                      for role, name in self._names.items()}
+        self._role = {}  # client -> 'plant' | 'controller'
+
+        def client(kind, role, service):
+            made = self.create_client(kind, f'{self._names[role]}/{service}')
+            self._role[made] = role
+            return made
+
+        self._plant_params = client(SetParametersAtomically, 'plant', 'set_parameters_atomically')
+        self._controller_params = client(SetParametersAtomically, 'controller',
+                                         'set_parameters_atomically')
+        self._plant_reset = client(Trigger, 'plant', 'reset')
+        self._plant_start = client(Trigger, 'plant', 'start')
+        self._plant_stop = client(Trigger, 'plant', 'stop')
+        self._controller_reset = client(Trigger, 'controller', 'reset')
+        self._folder = None  # bags/<study>/ once run_study has prepared it
+        self._counts = {}  # method -> trials recorded (or reused) so far
+        self._reused = 0
+        self._last = None  # Recorded of the last trial run, or the Path of the one reused
         self._loop.start()
 
     def destroy_node(self):
@@ -184,17 +318,46 @@ class SupervisorNode(Node):
                 capture.end = (status, values)
                 capture.done.set()
 
-    # Calls (main thread) -------------------------------------------------------------------
+    # Calls and liveness (main thread) ------------------------------------------------------
 
-    def _wait(self, future, what, timeout=10.0):
+    def _stall_s(self):
+        return self.get_parameter('stall_timeout').value
+
+    def _silent(self, roles):
+        """The roles whose node does not answer get_parameters within PING_S."""
+        futures = {role: self._ping[role].call_async(GetParameters.Request(
+            names=['use_sim_time'])) for role in roles}
+        deadline = time.monotonic() + PING_S
+        while time.monotonic() < deadline and not all(f.done() for f in futures.values()):
+            time.sleep(0.01)
+        silent = [role for role, future in futures.items() if not future.done()]
+        for role in silent:
+            self._ping[role].remove_pending_request(futures[role])
+        return silent
+
+    def _check_alive(self, roles, waited):
+        """Raise NodeLostError naming the nodes of `roles` that do not answer (after `waited`)."""
+        silent = self._silent(roles)
+        if silent:
+            who = ' and the '.join(f'{role} ({self._names[role]})' for role in silent)
+            raise NodeLostError(
+                f'the {who} stopped answering {self.activity}: {waited}, and no answer to '
+                f'get_parameters within {PING_S:g} s; the trial is not recorded')
+
+    def _wait(self, future, what, role):
         done = threading.Event()
         future.add_done_callback(lambda _: done.set())
-        if not done.wait(timeout):
-            raise TrialError(f'{what}: no answer within {timeout:g} s')
+        start = time.monotonic()
+        while not done.wait(self._stall_s()):
+            waited = time.monotonic() - start
+            self._check_alive((role,), f'{what}: no answer for {waited:.1f} s')
+            if waited >= SERVICE_TIMEOUT_S:
+                raise TrialError(f'{what}: no answer within {SERVICE_TIMEOUT_S:g} s '
+                                 f'{self.activity}')
         return future.result()
 
     def _trigger(self, client, what):
-        response = self._wait(client.call_async(Trigger.Request()), what)
+        response = self._wait(client.call_async(Trigger.Request()), what, self._role[client])
         if not response.success:
             raise TrialError(f'{what} refused: {response.message}')
         return response.message
@@ -202,49 +365,96 @@ class SupervisorNode(Node):
     def _set(self, client, parameters, what):
         request = SetParametersAtomically.Request(
             parameters=[p.to_parameter_msg() for p in parameters])
-        result = self._wait(client.call_async(request), what).result
+        result = self._wait(client.call_async(request), what, self._role[client]).result
         if not result.successful:
             raise TrialError(f'{what} refused: {result.reason}')
 
+    # The graph -----------------------------------------------------------------------------
+
+    def _graph(self):
+        """(other publishers on the study's topics, duplicated node names), as text."""
+        names = [fully_qualified(ns, n) for n, ns in self.get_node_names_and_namespaces()]
+        ours = (*self._names.values(), self.get_fully_qualified_name())
+        duplicates = [f'{names.count(n)} nodes named {n}' for n in ours if names.count(n) > 1]
+        foreign = []
+        for topic, owner in (('/joint_states', self._names['plant']),
+                             (COMMAND_TOPIC, self._names['controller'])):
+            others = sorted({n for n in publisher_names(self, topic) if n != owner})
+            if others:
+                foreign.append(f'{topic} is also published by {", ".join(others)}')
+        return foreign, duplicates
+
     def wait_for_nodes(self, timeout=30.0):
-        """Block until the plant's and controller's services and topics are matched."""
+        """Block until plant and controller are matched and alone on the study's topics.
+
+        InterferedError if another node publishes on /joint_states or the command topic, or if a
+        second node of our names is still in the graph after GHOST_S.
+        """
         deadline = time.monotonic() + timeout
-        clients = (self._plant_params, self._controller_params, self._plant_reset,
-                   self._plant_start, self._plant_stop, self._controller_reset)
+        clients = (*self._role, *self._ping.values())
         while time.monotonic() < deadline:
             ready = all(c.service_is_ready() for c in clients)
             ready = ready and self.count_subscribers('/joint_states') >= 2
             ready = ready and self.count_subscribers(COMMAND_TOPIC) >= 2
             ready = ready and self.count_publishers(COMMAND_TOPIC) >= 1
             if ready:
-                time.sleep(0.5)  # let DDS finish matching the endpoints it has discovered
-                return
+                break
             time.sleep(0.05)
-        raise TrialError(f'the plant and controller nodes did not appear within {timeout:g} s')
+        else:
+            raise TrialError(
+                f'the plant and controller nodes did not appear within {timeout:g} s')
+        time.sleep(0.5)  # let DDS finish matching the endpoints it has discovered
+        ghosts_gone_by = time.monotonic() + GHOST_S
+        while True:
+            foreign, duplicates = self._graph()
+            if foreign or (duplicates and time.monotonic() > ghosts_gone_by):
+                raise InterferedError(
+                    f'refusing to start the study: {"; ".join(foreign + duplicates)}')
+            if not duplicates:
+                return
+            self.get_logger().warning(
+                f'{"; ".join(duplicates)}: waiting up to {GHOST_S:g} s for the extra one to '
+                'leave the graph (a killed node stays in it until its DDS lease ends)',
+                throttle_duration_sec=5.0)
+            time.sleep(0.2)
 
     # One trial -----------------------------------------------------------------------------
 
     def run_trial(self, config, payload):
-        """The trial of `config.controller` at `payload` [kg], run over the ROS nodes."""
+        """The trial of `config.controller` at `payload` [kg], run over the ROS nodes.
+
+        Reused from its recording instead if run_study found it complete in the bags folder.
+        """
+        method = config.controller.method
+        index = self._counts.get(method, 0)
+        self.activity = f'during trial {index} of {method} ({payload:g} kg)'
         setup = setup_trial(config, payload)
-        self._set(self._plant_params, [
-            *section_parameters(config, PLANT_SECTIONS), Parameter('payload', value=payload),
-            Parameter('initial_state', Parameter.Type.DOUBLE_ARRAY, list(setup.x0)),
-            Parameter('mode', value='lockstep')], 'plant parameters')
+        reused = self._reuse(setup, method, index)
+        if reused is not None:
+            return reused
+        foreign, duplicates = self._graph()
+        if foreign or duplicates:
+            raise InterferedError(f'refusing to run trial {index} of {method}: '
+                             f'{"; ".join(foreign + duplicates)}')
         self._set(self._controller_params, [
             *section_parameters(config, CONTROLLER_SECTIONS),
             Parameter('payload', value=payload)], 'controller parameters')
-        self._trigger(self._controller_reset, 'controller reset')
+        tag = tag_of(self._trigger(self._controller_reset, 'controller reset'))
+        if not tag:
+            raise TrialError('the controller did not name the tag of its commands in its '
+                             '~/reset answer (not an fjr controller?)')
+        self._set(self._plant_params, [
+            *section_parameters(config, PLANT_SECTIONS), Parameter('payload', value=payload),
+            Parameter('initial_state', Parameter.Type.DOUBLE_ARRAY, list(setup.x0)),
+            Parameter('mode', value='lockstep'), Parameter('command_source', value=tag)],
+            'plant parameters')
         self._trigger(self._plant_reset, 'plant reset')
         capture = Capture()
         self._capture = capture
         try:
             message = self._trigger(self._plant_start, 'plant start')
             capture.run_id = int(message.split()[-1])
-            timeout = self.get_parameter('trial_timeout').value
-            if not capture.done.wait(timeout):
-                self._trigger(self._plant_stop, 'plant stop')
-                capture.done.wait(5.0)
+            self._watch(capture)
             status, values = capture.end if capture.end else (None, {})
             steps = int(values.get('steps', len(capture.states) - 1))
             finished = status is not None and status.level == StatusMsg.OK
@@ -252,21 +462,46 @@ class SupervisorNode(Node):
                                     steps * setup.period_ns)
         finally:
             self._capture = None
-        indices = None
-        states = []
-        for raw in capture.states[:steps + 1]:
-            _, names, position, velocity, _ = decode_joint_state(raw)
-            indices = indices or joint_indices(names)
-            states.append(state_from_joints(indices, position, velocity))
+        commands, tags = [], []
+        for raw in capture.commands:
+            command_tag = decode_command(raw)[0]
+            if command_tag == tag:
+                commands.append(raw)
+            else:
+                tags.append(command_tag)
+        states = capture.states[:steps + 1]
         # A trial that ended early has no command at its last state (as in the pure loop), even
         # if the controller's answer to it arrived: the plant never applied it.
         answered = len(states) if finished else max(len(states) - 1, 0)
-        commands = [decode_float64_multi_array(raw) for raw in capture.commands[:answered]]
         reason = '' if finished else (status.message if status else 'the plant did not report')
-        commands += [(math.nan, math.nan)] * (len(states) - len(commands))
-        trial = evaluate_samples(setup, states, commands, reason)
-        self._last = (setup, capture, trial, answered)
+        trial = evaluate_recorded(setup, states, commands[:answered], reason)
+        recorded = Recorded(setup, states, commands[:answered], capture.clock,
+                            capture.diagnostics, trial)
+        foreign_count = max(int(values.get('foreign_commands', '0')), len(tags))
+        if foreign_count:
+            self._interfered(recorded, index, foreign_count, values, tags)
+        self._last = recorded
         return trial
+
+    def _watch(self, capture):
+        """Until the plant reports the trial's end; a node that stops answering ends the study."""
+        start = last_progress = time.monotonic()
+        seen = -1
+        timeout = self.get_parameter('trial_timeout').value
+        while not capture.done.wait(WATCH_S):
+            now = time.monotonic()
+            count = len(capture.states) + len(capture.commands)
+            if count != seen:
+                seen, last_progress = count, now
+            elif now - last_progress >= self._stall_s():
+                self._check_alive(('plant', 'controller'),
+                                  f'no new state or command for {now - last_progress:.1f} s')
+                # Both answer (e.g. a law without a command): the plant's command_timeout ends it.
+                last_progress = time.monotonic()
+            if now - start > timeout:
+                self._trigger(self._plant_stop, 'plant stop')
+                capture.done.wait(5.0)
+                return
 
     def _wait_for_messages(self, capture, states, commands, end_ns, timeout=5.0):
         """Until `states` states, `commands` commands and the /clock of `end_ns` have arrived."""
@@ -281,43 +516,101 @@ class SupervisorNode(Node):
             f'{len(capture.commands)}/{commands} commands and the /clock at the end '
             f'({end_ns} ns) arrived')
 
+    def _interfered(self, recorded, index, count, values, tags):
+        """Record the trial as interfered (no verdict); InterferedError naming the senders."""
+        controller = self._names['controller']
+        names = {n for n in values.get('foreign_publishers', '').split(', ') if n}
+        names.update(n for n in publisher_names(self, COMMAND_TOPIC) if n != controller)
+        names.update(t.partition('#')[0] for t in tags if t and not t.startswith(controller))
+        shown = ', '.join(sorted(names)) or 'a publisher that left the graph'
+        trial = recorded.trial
+        path = self._study_folder(recorded.setup.config) / trial_folder_name(
+            trial.method, index, trial.payload)
+        status = DiagnosticStatus(ERROR, 'fjr/dlcc: trial interfered', f'interfered: {shown}',
+                                  'fjr_dlcc', (('foreign_commands', str(count)),
+                                               ('foreign_publishers', shown)))
+        self._write(path, recorded, index, '', {
+            'outcome': 'interfered', 'foreign_commands': str(count),
+            'foreign_publishers': shown}, status)
+        raise InterferedError(
+            f'{count} command(s) on {COMMAND_TOPIC} from {shown} reached the plant '
+            f'{self.activity} (it integrated none of them); the trial is recorded as '
+            f'interfered in {path}, without a verdict, and not counted')
+
+    def _reuse(self, setup, method, index):
+        """The Trial of this trial's complete recording in the study folder, or None."""
+        if self._folder is None:
+            return None
+        path = self._folder / trial_folder_name(method, index, setup.payload)
+        if not path.exists():
+            return None
+        found = recorded_trial(path, method, index, setup.payload)
+        if found is None:
+            self.get_logger().warning(f'{path} is not a complete trial with a verdict (an '
+                                      'interfered trial?): it is run again and replaced')
+            shutil.rmtree(path)
+            return None
+        self._last = path
+        self._reused += 1
+        return evaluate_recorded(setup, *found)
+
     # Recording -----------------------------------------------------------------------------
+
+    def _study_folder(self, config):
+        return self._folder or Path(self.get_parameter('bags').value) / config.study.name
 
     def record(self, record):
         """Write the last trial's rosbag2 recording, its verdict and reproduction metadata."""
-        setup, capture, trial, answered = self._last
-        config = setup.config
-        bags = Path(self.get_parameter('bags').value) / config.study.name
-        name = f'{trial.method}_{record.index:03d}_{record.payload:.6f}kg'
+        method = record.trial.method
+        self._counts[method] = self._counts.get(method, 0) + 1
+        self.activity = (f'after trial {record.index} of {method} (setting up the next trial, '
+                         'or writing the summary and report)')
+        if isinstance(self._last, Path):  # reused: the recording is there already
+            record.recording = str(self._last)
+            return
+        path = self._study_folder(self._last.setup.config) / trial_folder_name(
+            method, record.index, record.payload)
         v = record.verdict
-        period = setup.period_ns
-        custom = {
-            'fjr_version': __version__, 'study': config.study.name, 'method': trial.method,
-            'trial_index': str(record.index), 'purpose': record.purpose,
-            'payload_kg': repr(record.payload), 'model_payload_kg': repr(setup.model_payload),
-            'gains': json.dumps(list(setup.gains)),
-            'initial_state': json.dumps([float(x) for x in setup.x0]),
-            'period_ns': str(period), 'steps': str(setup.steps),
-            'config': config_yaml(config),
-            'rerun': (f'python -m fjr_controller.trial --config <config as a file> --method '
-                      f'{trial.method} --payload {record.payload!r}'),
-        }
         verdict = {
+            'outcome': 'pass' if v.passed else 'fail',
             'passed': str(v.passed).lower(), 'binding': v.binding.name,
             'max_utilization': repr(v.actuator.worst), 'utilization_joint': str(v.actuator.joint),
             'utilization_time_s': repr(v.actuator.time_s),
             'max_tip_error_m': repr(v.accuracy.worst), 'tip_error_time_s': repr(v.accuracy.time_s),
             'diverged': str(v.diverged).lower(), 'reason': v.reason,
         }
+        status = DiagnosticStatus(
+            OK if v.passed else ERROR, 'fjr/dlcc: trial verdict',
+            'pass' if v.passed else f'fail: {v.binding.name}', 'fjr_dlcc',
+            tuple((k, value) for k, value in verdict.items() if k != 'outcome'))
+        self._write(path, self._last, record.index, record.purpose, verdict, status)
+        record.recording = str(path)
+
+    def _write(self, path, recorded, index, purpose, outcome, status):
+        """The rosbag2 folder `path` of a trial; `outcome` and `status` say what it was."""
+        setup, trial = recorded.setup, recorded.trial
+        config = setup.config
+        period = setup.period_ns
+        custom = {
+            'fjr_version': __version__, 'study': config.study.name, 'method': trial.method,
+            'trial_index': str(index), 'purpose': purpose,
+            'payload_kg': repr(setup.payload), 'model_payload_kg': repr(setup.model_payload),
+            'gains': json.dumps(list(setup.gains)),
+            'initial_state': json.dumps([float(x) for x in setup.x0]),
+            'period_ns': str(period), 'steps': str(setup.steps),
+            'config': config_yaml(config),
+            'rerun': (f'python -m fjr_controller.trial --config <config as a file> --method '
+                      f'{trial.method} --payload {setup.payload!r}'),
+        }
         end_ns = (len(trial.t) - 1) * period
-        with BagWriter(bags / name, custom) as bag:
+        with self._deferred(), BagWriter(path, custom) as bag:
             for topic, kind in TOPICS.items():
                 bag.add_topic(topic, kind, QOS)
-            for k, raw in enumerate(capture.states):
+            for k, raw in enumerate(recorded.states):
                 bag.write('/joint_states', raw, k * period)
-            for raw in capture.clock:
+            for raw in recorded.clock:
                 bag.write('/clock', raw, decode_clock(raw))
-            for k, raw in enumerate(capture.commands[:answered]):  # those the plant applied
+            for k, raw in enumerate(recorded.commands):  # those the plant applied
                 bag.write(COMMAND_TOPIC, raw, k * period)
             for k in range(len(trial.t)):
                 ns = k * period
@@ -325,15 +618,10 @@ class SupervisorNode(Node):
                           encode_point_stamped(ns, *trial.tip[k], 0.0, 'base_link'), ns)
                 bag.write('/fjr/tip_desired',
                           encode_point_stamped(ns, *trial.tip_d[k], 0.0, 'base_link'), ns)
-            for raw in capture.diagnostics:
+            for raw in recorded.diagnostics:
                 bag.write('/diagnostics', raw, end_ns)
-            status = DiagnosticStatus(
-                OK if v.passed else ERROR, 'fjr/dlcc: trial verdict',
-                'pass' if v.passed else f'fail: {v.binding.name}', 'fjr_dlcc',
-                tuple(verdict.items()))
             bag.write('/diagnostics', encode_diagnostic_array(end_ns, [status]), end_ns)
-            bag.update_custom_data(verdict)
-        record.recording = str(bags / name)
+            bag.update_custom_data(outcome)
 
     # The study -----------------------------------------------------------------------------
 
@@ -342,43 +630,61 @@ class SupervisorNode(Node):
         sections = config_sections_from_parameters(self, tuple(SECTIONS), self._defaults)
         config = replace(self._defaults, **sections)
         out = self.get_parameter('out').value or f'results/{config.study.name}'
+        self._folder, removed = prepare_study_folder(
+            self.get_parameter('bags').value, config, self.get_parameter('fresh').value)
+        for path in removed:
+            self.get_logger().info(f'removed {path}')
+        self.activity = 'while waiting for the plant and controller'
         self.wait_for_nodes()
         self.get_logger().info(f'study {config.study.name}: {", ".join(config.study.methods)}')
         summary = run_and_report(config, out, runner=self.run_trial, on_trial=self.record,
                                  show_progress=self.get_parameter('progress').value)
         print_table(summary)
-        bags = Path(self.get_parameter('bags').value) / config.study.name
-        print(f'recordings: {bags}/   report: {Path(out) / "report.md"}')
+        if self._reused:
+            self.get_logger().info(f'{self._reused} trial(s) reused from {self._folder}')
+        print(f'recordings: {self._folder}/   report: {Path(out) / "report.md"}')
         return summary
 
 
 def main(args=None):
     """`ros2 run fjr dlcc`: run the study over the plant and controller nodes, then exit."""
     ensure_localhost_discovery()
-    rclpy.init(args=args)
+    interruption = Interruption()
+    interruption.install()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node = spinner = None
+    executor = SingleThreadedExecutor()
+    code = 0
     try:
-        node = SupervisorNode()
+        node = SupervisorNode(interruption)
+        executor.add_node(node)
+        spinner = threading.Thread(target=executor.spin, name='dlcc-executor')
+        spinner.start()
+        node.run_study()
+    except Interrupted as stop:
+        what = node.activity if node is not None else 'while starting'
+        resume = ('; rerun the same command to resume'
+                  if node is not None and node._folder is not None else '')
+        rclpy.logging.get_logger('dlcc').error(
+            f'interrupted by {stop} {what}: an unfinished trial is not recorded{resume}')
+        code = 128 + stop.signum
     except (ConfigError, PathError, InvalidParameterTypeException,
             InvalidParameterValueException) as error:
         rclpy.logging.get_logger('dlcc').fatal(f'bad configuration: {error}')
-        rclpy.try_shutdown()
-        sys.exit(2)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    spinner = threading.Thread(target=executor.spin, name='dlcc-executor')
-    spinner.start()
-    code = 0
-    try:
-        node.run_study()
-    except KeyboardInterrupt:
-        code = 130
-    except (TrialError, ConfigError, PathError, OSError) as error:
-        node.get_logger().error(str(error))
+        code = 2
+    except StudyFolderError as error:
+        rclpy.logging.get_logger('dlcc').fatal(str(error))
+        code = 2
+    except (TrialError, OSError) as error:
+        rclpy.logging.get_logger('dlcc').error(str(error))
         code = 1
     finally:
+        interruption.hold()
         executor.shutdown()
-        spinner.join()
-        node.destroy_node()
+        if spinner is not None:
+            spinner.join()
+        if node is not None:
+            node.destroy_node()
         rclpy.try_shutdown()
     sys.exit(code)
 

@@ -13,6 +13,12 @@ and into an MCAP Metadata record named 'fjr'; the bag metadata is also stored in
 Metadata record 'rosbag2' (key 'serialized_metadata'), as rosbag2 does, so the .mcap alone is
 self-describing.
 
+Crash safety: the folder is written as `<dir>.partial-<pid>` beside `<dir>` and renamed to `<dir>`
+(one rename(2), atomic) only once the MCAP file is finished and metadata.yaml written, so a
+process killed at any instant leaves either the complete recording or that temporary folder,
+which `remove_partial_recordings` deletes (only folders of this naming pattern whose writer is
+gone). That covers a killed process, not a power loss (nothing is fsynced).
+
 The second half of this file is a small CDR encoder for the message types fjr records, so that
 pure code can write them without rclpy. It produces exactly the bytes of the message (little
 endian, encapsulation header 00 01 00 00, alignment counted from the end of that header, zero
@@ -27,6 +33,7 @@ import operator
 import os
 from pathlib import Path
 import re
+import shutil
 import struct
 import sys
 
@@ -45,6 +52,7 @@ LIBRARY = f'fjr {__version__} (fjr_dlcc.recorder, mcap python writer)'
 METADATA_NAME = 'fjr'
 ERROR_KEY = 'recording_error'
 CHUNK_SIZE = 1024 * 1024  # bytes of uncompressed records per chunk
+PARTIAL = re.compile(r'^(?P<name>.+)\.partial-(?P<pid>\d+)$')  # a recording being written
 
 
 # ---------------------------------------------------------------------------------------------
@@ -259,11 +267,55 @@ def _check_custom_data(custom_data):
                 f'{value!r} (format the value yourself, e.g. with json.dumps)')
 
 
+def partial_directory(directory, pid=None):
+    """Where BagWriter writes `directory` until it is complete: `<directory>.partial-<pid>`."""
+    directory = Path(directory)
+    return directory.with_name(f'{directory.name}.partial-{os.getpid() if pid is None else pid}')
+
+
+def _process_exists(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_partial_recordings(parent):
+    """Delete the temporary folders of recordings whose writer died in `parent`; their paths.
+
+    Only folders named `<name>.partial-<pid>` (BagWriter's pattern) holding nothing but what
+    BagWriter writes (`<name>_0.mcap`, metadata.yaml), and whose process is
+    gone or is this one (a writer of this process closes its folder before returning).
+    """
+    removed = []
+    parent = Path(parent)
+    if not parent.is_dir():
+        return removed
+    for folder in sorted(parent.iterdir()):
+        match = PARTIAL.match(folder.name)
+        if match is None or not folder.is_dir() or folder.is_symlink():
+            continue
+        pid = int(match['pid'])
+        if pid != os.getpid() and _process_exists(pid):
+            continue
+        expected = {f'{match["name"]}_0.mcap', 'metadata.yaml'}
+        if any(p.name not in expected or not p.is_file() for p in folder.iterdir()):
+            continue
+        shutil.rmtree(folder)
+        removed.append(folder)
+    return removed
+
+
 class BagWriter:
     """Write one recording: `<directory>/metadata.yaml` and `<directory>/<name>_0.mcap`.
 
-    Use as a context manager; leaving the block closes the recording, also on an exception, in
-    which case `custom_data['recording_error']` names it and the exception propagates::
+    The files are written into `partial_directory(directory)` and the folder renamed to
+    `directory` when the recording is closed complete. Use as a context manager; leaving the
+    block closes the recording, also on an exception, in which case
+    `custom_data['recording_error']` names it and the exception propagates::
 
         with BagWriter(bags / 'trial_007', {'method': 'dlcc', 'payload_kg': '1.5'}) as bag:
             bag.add_topic('/joint_states', 'sensor_msgs/msg/JointState')
@@ -283,14 +335,16 @@ class BagWriter:
         for path in (self.mcap_path, self.metadata_path):
             if path.exists():
                 raise FileExistsError(f'{path} exists; a recording is never overwritten')
-        self.directory.mkdir(parents=True, exist_ok=True)
+        self.directory.parent.mkdir(parents=True, exist_ok=True)
+        self._partial = partial_directory(self.directory)
+        self._partial.mkdir()
         self._topics = {}
         self._schemas = {}
         self._start_ns = None
         self._end_ns = None
         self._count = 0
         self._closed = False
-        self._stream = open(self.mcap_path, 'wb')  # closed in close()
+        self._stream = open(self._partial / self.mcap_path.name, 'wb')  # closed in close()
         self._mcap = Writer(self._stream, chunk_size=chunk_size,
                             compression=CompressionType.ZSTD)
         self._mcap.start(profile=PROFILE, library=LIBRARY)
@@ -363,7 +417,11 @@ class BagWriter:
         self.custom_data.update(items)
 
     def close(self):
-        """Finish the MCAP file and write metadata.yaml; closing twice is harmless."""
+        """Finish the MCAP file, write metadata.yaml, rename the folder into place.
+
+        Closing twice is harmless. If finishing fails, the temporary folder stays (and the
+        exception propagates): an incomplete recording never takes the recording's name.
+        """
         if self._closed:
             return
         self._closed = True
@@ -375,11 +433,10 @@ class BagWriter:
             self._mcap.finish()
         finally:
             self._stream.close()
-            text = yaml.safe_dump({'rosbag2_bagfile_information': metadata}, sort_keys=False,
-                                  allow_unicode=True, width=2**31)
-            tmp = self.metadata_path.with_name('metadata.yaml.tmp')
-            tmp.write_text(text, encoding='utf-8')
-            os.replace(tmp, self.metadata_path)
+        text = yaml.safe_dump({'rosbag2_bagfile_information': metadata}, sort_keys=False,
+                              allow_unicode=True, width=2**31)
+        (self._partial / self.metadata_path.name).write_text(text, encoding='utf-8')
+        os.rename(self._partial, self.directory)  # replaces an empty folder, never a recording
 
     def bag_metadata(self):
         """The rosbag2_bagfile_information mapping (version 9) for what was written so far."""

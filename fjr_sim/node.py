@@ -68,6 +68,7 @@ CLOCK_STEPS_DEFAULT = 10
 # Deep enough for a whole trial: a recorder that falls behind catches up instead of losing data.
 RELIABLE = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
 LARGEST = sys.float_info.max
+LOOKUP_S = 0.5  # least wall time between two graph lookups of foreign publishers [s]
 
 _PARAMETER_TYPES = {
     'float': ParameterType.PARAMETER_DOUBLE, 'int': ParameterType.PARAMETER_INTEGER,
@@ -92,10 +93,52 @@ def descriptor_of(f, name):
     return d
 
 
+def as_declared_type(parameter, declared):
+    """`parameter` with an integer (array) value as doubles if `declared` is a double (array) type.
+
+    A params file's `m1: 1` or `poles: [-10]` is typed integer by rclpy; fjr_sim.params takes
+    such values as floats for the pure tools, and so do the nodes. Other parameters unchanged.
+    """
+    if declared == ParameterType.PARAMETER_DOUBLE and parameter.type_ == Parameter.Type.INTEGER:
+        return Parameter(parameter.name, Parameter.Type.DOUBLE, float(parameter.value))
+    if (declared == ParameterType.PARAMETER_DOUBLE_ARRAY
+            and parameter.type_ == Parameter.Type.INTEGER_ARRAY):
+        return Parameter(parameter.name, Parameter.Type.DOUBLE_ARRAY,
+                         [float(v) for v in parameter.value])
+    return parameter
+
+
+def declare(node, name, default, descriptor):
+    """node.declare_parameter, taking an integer override of a double parameter as a double.
+
+    The overrides (params file, `-p`) are rclpy's `Node._parameter_overrides` (rclpy pinned in
+    requirements.txt; test_nodes checks an integer params file), the only place they are seen
+    before declare_parameter refuses their type.
+    """
+    declared = (descriptor.type if descriptor.type != ParameterType.PARAMETER_NOT_SET
+                else default.value if isinstance(default, Parameter.Type)
+                else Parameter.Type.from_parameter_value(default).value)
+    override = node._parameter_overrides.get(name)
+    if override is not None:
+        node._parameter_overrides[name] = as_declared_type(override, declared)
+    return node.declare_parameter(name, default, descriptor)
+
+
+def accept_integers_for_doubles(node):
+    """Set-parameters requests (services, `ros2 param set`) get as_declared_type too."""
+
+    def convert(parameters):
+        return [as_declared_type(p, node.describe_parameter(p.name).type)
+                if node.has_parameter(p.name) else p for p in parameters]
+
+    node.add_pre_set_parameters_callback(convert)
+
+
 def declare_config_parameters(node, sections, defaults):
     """Declare `section.field` parameters of the given Config sections, defaults from `defaults`.
 
-    The node's `--params-file` overrides them; an empty list default is declared by type only.
+    The node's `--params-file` overrides them (integers where floats are expected taken as
+    floats); an empty list default is declared by type only.
     """
     for section in sections:
         values = getattr(defaults, section)
@@ -105,7 +148,7 @@ def declare_config_parameters(node, sections, defaults):
             if isinstance(value, tuple):
                 value = list(value)
             d = descriptor_of(f, name)
-            node.declare_parameter(name, value if value != [] else Parameter.Type(d.type), d)
+            declare(node, name, value if value != [] else Parameter.Type(d.type), d)
 
 
 def parameter_value(node, name, pending=None):
@@ -243,8 +286,21 @@ class SubscriptionLoop:
                     try:
                         callback(taken[0])
                     except Exception:  # keep serving the other messages; say why
+                        if not context.ok():
+                            return  # it failed because the context was shut down (a signal)
                         self._node.get_logger().error(
                             f'{topic} callback failed:\n{traceback.format_exc()}')
+
+
+def publisher_names(node, topic):
+    """Fully qualified names of the nodes publishing on `topic`, once per publisher, sorted."""
+    return sorted(fully_qualified(e.node_namespace, e.node_name)
+                  for e in node.get_publishers_info_by_topic(topic))
+
+
+def fully_qualified(namespace, name):
+    """'/ns/name' of a node's namespace and name."""
+    return f'{namespace.rstrip("/")}/{name}'
 
 
 def stamp_of(ns):
@@ -290,24 +346,29 @@ class PlantNode(Node):
             self.get_logger().info('use_sim_time ignored: the plant publishes /clock')
         self._defaults = load_defaults(self)
         declare_config_parameters(self, self.SECTIONS, self._defaults)
-        self.declare_parameter('payload', 0.0, ParameterDescriptor(
+        declare(self, 'payload', 0.0, ParameterDescriptor(
             description='true payload at the tip [kg], range [0, inf)',
             floating_point_range=[FloatingPointRange(from_value=0.0, to_value=LARGEST)]))
-        self.declare_parameter('initial_state', Parameter.Type.DOUBLE_ARRAY, ParameterDescriptor(
+        declare(self, 'initial_state', Parameter.Type.DOUBLE_ARRAY, ParameterDescriptor(
             type=ParameterType.PARAMETER_DOUBLE_ARRAY,
             description='initial state q1,q2,th1,th2 [rad], dq1,dq2,dth1,dth2 [rad/s]; empty: '
                         'the path start at rest with unloaded springs'))
-        self.declare_parameter('mode', 'lockstep', ParameterDescriptor(
+        declare(self, 'mode', 'lockstep', ParameterDescriptor(
             description='lockstep (steps when the command answering the last state arrives) '
                         'or free_running (wall-clock timer, demos only)'))
-        self.declare_parameter('command_timeout', 10.0, ParameterDescriptor(
+        declare(self, 'command_timeout', 10.0, ParameterDescriptor(
             description='lockstep: wall time without a valid command that ends a trial [s], '
                         'range (0, inf)',
             floating_point_range=[FloatingPointRange(from_value=1e-3, to_value=LARGEST)]))
-        self.declare_parameter('clock_steps', CLOCK_STEPS_DEFAULT, ParameterDescriptor(
+        declare(self, 'clock_steps', CLOCK_STEPS_DEFAULT, ParameterDescriptor(
             description='publish /clock every this many control periods, and at the last state '
                         'of a trial (1: every step), range [1, 1000000]',
             integer_range=[IntegerRange(from_value=1, to_value=1_000_000, step=1)]))
+        declare(self, 'command_source', '', ParameterDescriptor(
+            description='tag (layout.dim[0].label) of the only commands a trial integrates, '
+                        "the controller's <node name>#<instance>; a command from any other "
+                        'publisher is counted and named in /diagnostics; empty: accept any'))
+        accept_integers_for_doubles(self)
         self.add_on_set_parameters_callback(refusing_invalid(self._settings))
         self._state_pub = self.create_publisher(JointState, '/joint_states', RELIABLE)
         self._clock_pub = self.create_publisher(ClockMsg, '/clock', RELIABLE)
@@ -360,16 +421,20 @@ class PlantNode(Node):
             q, dq = path.reference(0.0)[:2]
             initial = (*q, *q, *dq, *dq)
         return (sections, float(value('payload')), State(*initial), mode,
-                value('command_timeout'), value('clock_steps'))
+                value('command_timeout'), value('clock_steps'), value('command_source'))
 
     # Services ------------------------------------------------------------------------------
 
     def _reset(self):
-        sections, payload, x0, mode, timeout, clock_steps = self._settings()
+        sections, payload, x0, mode, timeout, clock_steps, source = self._settings()
         self._stop_timer()
         self._running = False
         self._payload, self._mode, self._timeout = payload, mode, timeout
         self._clock_steps = clock_steps
+        self._source = source
+        self._foreign = 0  # commands not tagged `source` since the reset
+        self._foreign_names = set()
+        self._next_lookup = 0.0  # monotonic time of the next graph lookup of their publishers
         self._clock_published_at = None  # step of the last /clock sent
         self._period_ns = sections['controller'].period_ns
         self._steps_total = sample_count(sections['path'].duration, self._period_ns)
@@ -422,6 +487,8 @@ class PlantNode(Node):
     # Stepping ------------------------------------------------------------------------------
 
     def _on_command(self, msg):
+        if self._source and not self._from_source(msg):
+            return
         data = msg.data
         if len(data) != 2 or not (math.isfinite(data[0]) and math.isfinite(data[1])):
             self._rejected += 1
@@ -439,6 +506,33 @@ class PlantNode(Node):
             self._finish('trial finished', DiagnosticStatus.OK)
             return
         self._step(data[0], data[1])
+
+    def _from_source(self, msg):
+        """Whether `msg` carries the tag `command_source`; if not, count it and name its sender.
+
+        The message info of rclpy 7.1.6 holds no publisher id, so the senders are named from the
+        graph: every publisher on the command topic but the expected controller (looked up at
+        most every LOOKUP_S while foreign commands arrive), and the tag's node if it has one.
+        """
+        dim = msg.layout.dim
+        label = dim[0].label if dim else ''
+        if label == self._source:
+            return True
+        self._foreign += 1
+        controller = self._source.partition('#')[0]
+        if label:
+            node = label.partition('#')[0]
+            self._foreign_names.add(node if node != controller else f'{node} (another instance)')
+        now = time.monotonic()
+        if now >= self._next_lookup:
+            self._next_lookup = now + LOOKUP_S
+            self._foreign_names.update(
+                n for n in publisher_names(self, COMMAND_TOPIC) if n != controller)
+        self.get_logger().warning(
+            f'ignored a command on {COMMAND_TOPIC} not tagged {self._source!r} (tag {label!r}); '
+            f'other publishers: {", ".join(sorted(self._foreign_names)) or "none seen"}',
+            throttle_duration_sec=1.0)
+        return False
 
     def _on_tick(self):
         with self._loop.lock:
@@ -488,13 +582,20 @@ class PlantNode(Node):
         stamp = stamp_of(self._plant.steps * self._period_ns)
         values = {'run': self._run_id, 'steps': self._plant.steps,
                   'sim_time_s': self._plant.steps * self._period_ns / 1e9,
-                  'rejected_commands': self._rejected, 'payload_kg': self._payload}
+                  'rejected_commands': self._rejected, 'payload_kg': self._payload,
+                  'command_source': self._source, 'foreign_commands': self._foreign,
+                  'foreign_publishers': ', '.join(sorted(self._foreign_names))}
         status = DiagnosticStatus(
             level=level, name='fjr/plant', message=message, hardware_id='fjr_sim',
-            values=[KeyValue(key=k, value=repr(v)) for k, v in values.items()])
+            values=[KeyValue(key=k, value=v if isinstance(v, str) else repr(v))
+                    for k, v in values.items()])
         self._diag_pub.publish(DiagnosticArray(header=Header(stamp=stamp), status=[status]))
-        log = self.get_logger().info if level == DiagnosticStatus.OK else self.get_logger().warning
-        log(f'run {self._run_id}: {message} after {self._plant.steps} steps')
+        text = f'run {self._run_id}: {message} after {self._plant.steps} steps'
+        # One call site per severity: rclpy refuses a call site whose severity changes.
+        if level == DiagnosticStatus.OK:
+            self.get_logger().info(text)
+        else:
+            self.get_logger().warning(text)
 
     def _stop_timer(self):
         if self._step_timer is not None:

@@ -1,0 +1,180 @@
+"""The recordings folder of a study over ROS: checked before any work, resumed trial by trial.
+
+`<bags>/<study.name>/study.yaml` holds the study's full configuration and the fjr version that
+recorded it. A rerun with the same configuration reuses each complete trial recording (outcome
+`pass` or `fail`): its Trial is rebuilt from the recorded states and commands by
+`evaluate_recorded`, the function that builds a live trial from what the supervisor captured, so
+the verdict is recomputed identically. A different configuration is refused; `fresh` starts
+over. Pure: no rclpy (the supervisor node, fjr_dlcc.node, and the launcher use it).
+"""
+
+import math
+from pathlib import Path
+import re
+import shutil
+import tempfile
+
+from rosbags.rosbag2 import Reader
+import yaml
+
+from fjr_controller.trial import evaluate_samples
+from fjr_dlcc.decode import decode_command, decode_joint_state
+from fjr_dlcc.recorder import ERROR_KEY, remove_partial_recordings
+from fjr_sim import __version__
+from fjr_sim.state import joint_indices, state_from_joints
+
+STUDY_FILE = 'study.yaml'
+STATE_TOPIC = '/joint_states'
+COMMAND_TOPIC = '/effort_controller/commands'
+OUTCOMES = ('pass', 'fail')  # custom_data['outcome'] of a trial that has a verdict
+TRIAL_FOLDER = re.compile(r'^[a-z_]+_\d{3,}_\d+\.\d{6}kg$')
+SHOWN_DIFFERENCES = 5
+
+
+class StudyFolderError(ValueError):
+    """The recordings folder cannot take this study (the message names the path and why)."""
+
+
+def trial_folder_name(method, index, payload):
+    """`<method>_<NNN>_<payload>kg`, the folder of a trial's recording (payload [kg])."""
+    return f'{method}_{index:03d}_{payload:.6f}kg'
+
+
+def study_document(config):
+    """What study.yaml holds: the fjr version and the full configuration."""
+    return {'fjr_version': __version__, 'study': config.study.name, 'config': config.to_dict()}
+
+
+def _flat(mapping, prefix=''):
+    out = {}
+    for key, value in mapping.items():
+        if isinstance(value, dict):
+            out.update(_flat(value, f'{prefix}{key}.'))
+        else:
+            out[f'{prefix}{key}'] = value
+    return out
+
+
+def differences(old, new):
+    """'key: old → new' for every leaf that differs between two nested mappings."""
+    a, b = _flat(old), _flat(new)
+    return [f'{k}: {a.get(k, "(absent)")!r} → {b.get(k, "(absent)")!r}'
+            for k in sorted(a.keys() | b.keys()) if a.get(k) != b.get(k)]
+
+
+def _writable(folder):
+    """Raise StudyFolderError unless a file can be created in the existing `folder`."""
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as error:
+        raise StudyFolderError(
+            f'bags folder {folder} is not writable: {error.strerror or error}') from None
+
+
+def check_study_folder(root, config, fresh=False):
+    """Raise StudyFolderError unless `<root>/<study>` can take this study; creates nothing.
+
+    The parent of `root` must exist, `root` and the study folder be folders if they exist, the
+    deepest existing of them writable, and (unless `fresh`) a study.yaml there describe this
+    configuration. Returns the study folder.
+    """
+    root = Path(root)
+    folder = root / config.study.name
+    if not root.parent.is_dir():
+        raise StudyFolderError(f'bags folder {root}: its parent {root.parent} does not exist '
+                               'or is not a folder')
+    for path in (root, folder):
+        if path.exists() and not path.is_dir():
+            raise StudyFolderError(f'bags folder {path} is not a folder')
+    _writable(next(p for p in (folder, root, root.parent) if p.is_dir()))
+    if fresh or not folder.is_dir():
+        return folder
+    study_file = folder / STUDY_FILE
+    if not study_file.is_file():
+        if any(TRIAL_FOLDER.match(p.name) for p in folder.iterdir()):
+            raise StudyFolderError(
+                f'{folder} holds trial recordings but no {STUDY_FILE} (recorded by an older '
+                'fjr?), so they cannot be resumed; start over with --fresh (launcher) or '
+                'fresh:=true (dlcc node), or choose another bags folder')
+        return folder
+    try:
+        recorded = yaml.safe_load(study_file.read_text(encoding='utf-8'))
+    except (OSError, yaml.YAMLError) as error:
+        raise StudyFolderError(f'{study_file} cannot be read: {error}') from None
+    changed = differences(recorded if isinstance(recorded, dict) else {},
+                          study_document(config))
+    if changed:
+        shown = '; '.join(changed[:SHOWN_DIFFERENCES])
+        more = len(changed) - SHOWN_DIFFERENCES
+        raise StudyFolderError(
+            f'{folder} holds the recordings of another configuration of study '
+            f'{config.study.name!r} ({shown}{f"; {more} more" if more > 0 else ""}); rerun '
+            'with --fresh (launcher) or fresh:=true (dlcc node) to start over, or choose '
+            'another bags folder')
+    return folder
+
+
+def prepare_study_folder(root, config, fresh=False):
+    """Check, then create `<root>/<study>` and its study.yaml; returns (folder, removed).
+
+    `fresh` first removes the study's trial recordings and study.yaml (nothing else). Removed
+    are also the temporary folders of recordings whose writer died (BagWriter's pattern).
+    """
+    folder = check_study_folder(root, config, fresh)
+    folder.mkdir(parents=True, exist_ok=True)
+    removed = []
+    if fresh:
+        for path in sorted(folder.iterdir()):
+            if path.is_dir() and TRIAL_FOLDER.match(path.name):
+                shutil.rmtree(path)
+                removed.append(path)
+        (folder / STUDY_FILE).unlink(missing_ok=True)
+    removed += remove_partial_recordings(folder)
+    study_file = folder / STUDY_FILE
+    if not study_file.exists():
+        tmp = study_file.with_name(f'.{STUDY_FILE}.tmp')
+        tmp.write_text(yaml.safe_dump(study_document(config), sort_keys=False),
+                       encoding='utf-8')
+        tmp.replace(study_file)
+    return folder, removed
+
+
+def evaluate_recorded(setup, states, commands, reason):
+    """The Trial of serialized JointStates and Float64MultiArray commands of a trial.
+
+    `commands` are those the plant applied, in order; samples past them get NaN (a trial that
+    ended early has no command at its last state, as in the pure loop).
+    """
+    indices = None
+    xs = []
+    for raw in states:
+        _, names, position, velocity, _ = decode_joint_state(raw)
+        indices = indices or joint_indices(names)
+        xs.append(state_from_joints(indices, position, velocity))
+    taus = [decode_command(raw)[1] for raw in commands]
+    taus += [(math.nan, math.nan)] * (len(xs) - len(taus))
+    return evaluate_samples(setup, xs, taus, reason)
+
+
+def recorded_trial(path, method, index, payload):
+    """(states, commands, reason) recorded in `path` if it is a complete trial with a verdict.
+
+    None if `path` is not a recording of trial `index` of `method` at `payload` [kg] with the
+    outcome pass or fail (e.g. a trial recorded as interfered, or one whose writer failed).
+    """
+    metadata = Path(path) / 'metadata.yaml'
+    if not metadata.is_file():
+        return None
+    info = yaml.safe_load(metadata.read_text(encoding='utf-8'))['rosbag2_bagfile_information']
+    custom = info.get('custom_data') or {}
+    if (custom.get('outcome') not in OUTCOMES or ERROR_KEY in custom
+            or custom.get('method') != method or custom.get('trial_index') != str(index)
+            or custom.get('payload_kg') != repr(payload)):
+        return None
+    messages = {STATE_TOPIC: [], COMMAND_TOPIC: []}
+    with Reader(path) as reader:
+        wanted = [c for c in reader.connections if c.topic in messages]
+        for connection, _, raw in reader.messages(connections=wanted):
+            messages[connection.topic].append(raw)
+    return messages[STATE_TOPIC], messages[COMMAND_TOPIC], custom.get('reason', '')
