@@ -58,7 +58,7 @@ import yaml
 
 from fjr_controller.node import tag_of
 from fjr_controller.trial import setup_trial
-from fjr_dlcc.decode import decode_clock, decode_command
+from fjr_dlcc.decode import decode_clock, decode_command, decode_joint_state
 from fjr_dlcc.recorder import (
     ERROR,
     OK,
@@ -82,6 +82,7 @@ from fjr_sim.node import (
     DISCOVERY_RANGE,
     LARGEST,
     RELIABLE,
+    UNNAMED,
     SubscriptionLoop,
     accept_integers_for_doubles,
     config_sections_from_parameters,
@@ -110,6 +111,7 @@ SERVICE_TIMEOUT_S = 10.0  # longest wait for a service answer from a node that a
 PING_S = 1.5  # wait for a node's get_parameters answer before it counts as not answering [s]
 WATCH_S = 0.05  # how often a running trial's progress is looked at [s]
 GHOST_S = 25.0  # wait for a second node of our names to leave the graph [s] (Fast DDS: 20 s)
+UNNAMED_S = 5.0  # wait, between trials, for the graph to name a new publisher's node [s]
 
 
 class TrialError(RuntimeError):
@@ -372,23 +374,48 @@ class SupervisorNode(Node):
     # The graph -----------------------------------------------------------------------------
 
     def _graph(self):
-        """(other publishers on the study's topics, duplicated node names), as text."""
+        """(other nodes on the study's topics, what may be transient), as text.
+
+        Transient: a second node of one of our names (a killed node stays in the graph until
+        its DDS lease ends) or a publisher whose node the graph does not name yet.
+        """
         names = [fully_qualified(ns, n) for n, ns in self.get_node_names_and_namespaces()]
         ours = (*self._names.values(), self.get_fully_qualified_name())
-        duplicates = [f'{names.count(n)} nodes named {n}' for n in ours if names.count(n) > 1]
+        transient = [f'{names.count(n)} nodes named {n}' for n in ours if names.count(n) > 1]
         foreign = []
         for topic, owner in (('/joint_states', self._names['plant']),
                              (COMMAND_TOPIC, self._names['controller'])):
             others = sorted({n for n in publisher_names(self, topic) if n != owner})
+            if UNNAMED in others:
+                others.remove(UNNAMED)
+                transient.append(f'{topic} has a publisher whose node is not named yet')
             if others:
                 foreign.append(f'{topic} is also published by {", ".join(others)}')
-        return foreign, duplicates
+        return foreign, transient
+
+    def _check_graph(self, refusing, grace):
+        """InterferedError (`refusing`: why) unless only our nodes are on the study's topics.
+
+        What may be transient is waited for up to `grace` [s] first.
+        """
+        deadline = time.monotonic() + grace
+        while True:
+            foreign, transient = self._graph()
+            if foreign or (transient and time.monotonic() > deadline):
+                raise InterferedError(f'{refusing}: {"; ".join(foreign + transient)}')
+            if not transient:
+                return
+            self.get_logger().warning(
+                f'{"; ".join(transient)}: waiting up to {grace:g} s for the graph to settle '
+                '(a killed node stays in it until its DDS lease ends)',
+                throttle_duration_sec=5.0)
+            time.sleep(0.1)
 
     def wait_for_nodes(self, timeout=30.0):
         """Block until plant and controller are matched and alone on the study's topics.
 
-        InterferedError if another node publishes on /joint_states or the command topic, or if a
-        second node of our names is still in the graph after GHOST_S.
+        InterferedError if another node publishes on /joint_states or the command topic, or
+        if a second node of our names is still in the graph after GHOST_S.
         """
         deadline = time.monotonic() + timeout
         clients = (*self._role, *self._ping.values())
@@ -404,19 +431,7 @@ class SupervisorNode(Node):
             raise TrialError(
                 f'the plant and controller nodes did not appear within {timeout:g} s')
         time.sleep(0.5)  # let DDS finish matching the endpoints it has discovered
-        ghosts_gone_by = time.monotonic() + GHOST_S
-        while True:
-            foreign, duplicates = self._graph()
-            if foreign or (duplicates and time.monotonic() > ghosts_gone_by):
-                raise InterferedError(
-                    f'refusing to start the study: {"; ".join(foreign + duplicates)}')
-            if not duplicates:
-                return
-            self.get_logger().warning(
-                f'{"; ".join(duplicates)}: waiting up to {GHOST_S:g} s for the extra one to '
-                'leave the graph (a killed node stays in it until its DDS lease ends)',
-                throttle_duration_sec=5.0)
-            time.sleep(0.2)
+        self._check_graph('refusing to start the study', GHOST_S)
 
     # One trial -----------------------------------------------------------------------------
 
@@ -432,10 +447,7 @@ class SupervisorNode(Node):
         reused = self._reuse(setup, method, index)
         if reused is not None:
             return reused
-        foreign, duplicates = self._graph()
-        if foreign or duplicates:
-            raise InterferedError(f'refusing to run trial {index} of {method}: '
-                             f'{"; ".join(foreign + duplicates)}')
+        self._check_graph(f'refusing to run trial {index} of {method}', UNNAMED_S)
         self._set(self._controller_params, [
             *section_parameters(config, CONTROLLER_SECTIONS),
             Parameter('payload', value=payload)], 'controller parameters')
@@ -477,11 +489,60 @@ class SupervisorNode(Node):
         trial = evaluate_recorded(setup, states, commands[:answered], reason)
         recorded = Recorded(setup, states, commands[:answered], capture.clock,
                             capture.diagnostics, trial)
-        foreign_count = max(int(values.get('foreign_commands', '0')), len(tags))
-        if foreign_count:
-            self._interfered(recorded, index, foreign_count, values, tags)
+        self._check_interference(recorded, index, values, tags,
+                                 (len(capture.states), len(commands)))
         self._last = recorded
         return trial
+
+    def _check_interference(self, recorded, index, values, tags, received):
+        """Record the trial as interfered (InterferedError) if another node could have acted.
+
+        Commands of another tag (the plant's count, or captured here: `tags`); states other
+        than the plant's n at k·period, or more commands of the controller than states (it
+        answered another node's states): `received` = (states, the controller's commands)
+        captured; another publisher on either topic as the trial ends (it was matched while the
+        trial ran).
+        """
+        setup = recorded.setup
+        controller = self._names['controller']
+        count = max(int(values.get('foreign_commands', '0')), len(tags))
+        names = {n for n in values.get('foreign_publishers', '').split(', ') if n}
+        names.update(t.partition('#')[0] for t in tags if t and not t.startswith(controller))
+        reasons = []
+        if count:
+            reasons.append(f'{count} command(s) on {COMMAND_TOPIC} not from the controller '
+                           'reached the plant (it integrated none of them)')
+        states, commands = received
+        expected = [k * setup.period_ns for k in range(len(recorded.trial.t))]
+        if (states != len(expected)
+                or [decode_joint_state(raw)[0] for raw in recorded.states] != expected):
+            reasons.append(f'{states} states arrived on /joint_states for {len(expected)} of '
+                           'the plant (at k·period)')
+        if commands > len(expected):
+            reasons.append(f'the controller sent {commands} commands for {len(expected)} '
+                           'states (it answered states of another node)')
+        foreign, transient = self._graph()
+        if foreign or transient:
+            reasons += foreign + transient
+        if not reasons:
+            return
+        for topic, owner in (('/joint_states', self._names['plant']), (COMMAND_TOPIC, controller)):
+            names.update(n for n in publisher_names(self, topic) if n not in (owner, UNNAMED))
+        shown = ', '.join(sorted(names)) or 'a node no longer in the graph'
+        trial = recorded.trial
+        path = self._study_folder(setup.config) / trial_folder_name(
+            trial.method, index, trial.payload)
+        why = '; '.join(reasons)
+        status = DiagnosticStatus(ERROR, 'fjr/dlcc: trial interfered', f'interfered: {shown}',
+                                  'fjr_dlcc', (('interference', why),
+                                               ('foreign_commands', str(count)),
+                                               ('foreign_publishers', shown)))
+        self._write(path, recorded, index, '', {
+            'outcome': 'interfered', 'interference': why, 'foreign_commands': str(count),
+            'foreign_publishers': shown}, status)
+        raise InterferedError(
+            f'another node ({shown}) interfered {self.activity}: {why}; the trial is recorded '
+            f'as interfered in {path}, without a verdict, and not counted')
 
     def _watch(self, capture):
         """Until the plant reports the trial's end; a node that stops answering ends the study."""
@@ -515,27 +576,6 @@ class SupervisorNode(Node):
             f'the recording is incomplete: {len(capture.states)}/{states} states, '
             f'{len(capture.commands)}/{commands} commands and the /clock at the end '
             f'({end_ns} ns) arrived')
-
-    def _interfered(self, recorded, index, count, values, tags):
-        """Record the trial as interfered (no verdict); InterferedError naming the senders."""
-        controller = self._names['controller']
-        names = {n for n in values.get('foreign_publishers', '').split(', ') if n}
-        names.update(n for n in publisher_names(self, COMMAND_TOPIC) if n != controller)
-        names.update(t.partition('#')[0] for t in tags if t and not t.startswith(controller))
-        shown = ', '.join(sorted(names)) or 'a publisher that left the graph'
-        trial = recorded.trial
-        path = self._study_folder(recorded.setup.config) / trial_folder_name(
-            trial.method, index, trial.payload)
-        status = DiagnosticStatus(ERROR, 'fjr/dlcc: trial interfered', f'interfered: {shown}',
-                                  'fjr_dlcc', (('foreign_commands', str(count)),
-                                               ('foreign_publishers', shown)))
-        self._write(path, recorded, index, '', {
-            'outcome': 'interfered', 'foreign_commands': str(count),
-            'foreign_publishers': shown}, status)
-        raise InterferedError(
-            f'{count} command(s) on {COMMAND_TOPIC} from {shown} reached the plant '
-            f'{self.activity} (it integrated none of them); the trial is recorded as '
-            f'interfered in {path}, without a verdict, and not counted')
 
     def _reuse(self, setup, method, index):
         """The Trial of this trial's complete recording in the study folder, or None."""

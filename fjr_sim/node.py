@@ -68,6 +68,8 @@ CLOCK_STEPS_DEFAULT = 10
 # Deep enough for a whole trial: a recorder that falls behind catches up instead of losing data.
 RELIABLE = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
 LARGEST = sys.float_info.max
+UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'  # rmw's name of a node not yet discovered
+UNNAMED = 'a node not named yet'
 LOOKUP_S = 0.5  # least wall time between two graph lookups of foreign publishers [s]
 
 _PARAMETER_TYPES = {
@@ -293,8 +295,13 @@ class SubscriptionLoop:
 
 
 def publisher_names(node, topic):
-    """Fully qualified names of the nodes publishing on `topic`, once per publisher, sorted."""
-    return sorted(fully_qualified(e.node_namespace, e.node_name)
+    """Fully qualified names of the nodes publishing on `topic`, once per publisher, sorted.
+
+    A publisher whose node the graph does not name yet (rmw's _NODE_NAME_UNKNOWN_: its
+    endpoint is discovered before its node, for up to seconds) is UNNAMED.
+    """
+    return sorted(UNNAMED if e.node_name == UNKNOWN_NODE
+                  else fully_qualified(e.node_namespace, e.node_name)
                   for e in node.get_publishers_info_by_topic(topic))
 
 
@@ -527,7 +534,7 @@ class PlantNode(Node):
         if now >= self._next_lookup:
             self._next_lookup = now + LOOKUP_S
             self._foreign_names.update(
-                n for n in publisher_names(self, COMMAND_TOPIC) if n != controller)
+                n for n in publisher_names(self, COMMAND_TOPIC) if n not in (controller, UNNAMED))
         self.get_logger().warning(
             f'ignored a command on {COMMAND_TOPIC} not tagged {self._source!r} (tag {label!r}); '
             f'other publishers: {", ".join(sorted(self._foreign_names)) or "none seen"}',

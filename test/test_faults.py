@@ -1,0 +1,475 @@
+"""Fault injection into the real three-process study: what fjr does and what it keeps.
+
+Each test runs `python -m fjr_dlcc.launch_study` (or the three executables without it) from the
+colcon-built workspace on a short study (link_fl only, a 1 s path, 2 kg steps, 1 kg tolerance:
+six trials of about 0.5 s), in a ROS domain of its own (claimed as the `ros_domain_id` fixture
+claims one), and injects one fault into a process it started. Each asserts the exit code, the
+wall time from the fault to the exit, that no process of the study is left, that every kept
+recording opens with `rosbags`, and that no interrupted or interfered trial is counted: the study
+writes no summary.json, or, rerun to completion, the summary of the uninterrupted in-process
+study (fjr_dlcc.study.run_and_report, the reference test_ros_study checks the ROS study
+against). Fault times are measured and printed; README "Faults and guarantees" quotes them.
+"""
+
+from dataclasses import dataclass, field
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from ros_fixtures import (
+    PAPER_YAML,
+    Probe,
+    claim_domain,
+    group_exists,
+    node_env,
+    report,
+    start_in_own_group,
+    stop_group,
+)
+from rosbags.rosbag2 import Reader
+from test_ros_study import processes_running, same, without_recordings
+import yaml
+
+from fjr_dlcc.decode import decode_command
+from fjr_dlcc.recorder import PARTIAL
+from fjr_dlcc.resume import TRIAL_FOLDER
+from fjr_dlcc.study import run_and_report
+from fjr_sim.params import load_config
+
+COMMANDS = '/effort_controller/commands'
+EXIT_S = 5.0  # the issue's bound from a fault to the end of every process [s]
+STUDY_S = 60.0  # bound of a whole short study over ROS [s]
+SHORT = {'path': {'duration': 1.0},
+         'study': {'name': 'fault', 'methods': ['link_fl'], 'payload_step': 2.0,
+                   'tolerance': 1.0, 'probe_steps': 0, 'max_payload': 8.0}}
+TRIALS = 6  # of the short study: 0, 2, 4, 6 (fails), 5, 1 kg
+
+
+@pytest.fixture
+def fault_domain():
+    """A ROS_DOMAIN_ID for this test alone (an flock, as ros_domain_id, released after)."""
+    domain, lock = claim_domain()
+    try:
+        yield domain
+    finally:
+        lock.close()
+
+
+def write_short_config(path, changes=None):
+    """config/paper.yaml with SHORT (and `changes`, section -> fields) applied."""
+    document = yaml.safe_load(PAPER_YAML.read_text())
+    for section, values in (*SHORT.items(), *(changes or {}).items()):
+        document['/**']['ros__parameters'][section].update(values)
+    path.write_text(yaml.safe_dump(document, sort_keys=False))
+    return path
+
+
+@dataclass
+class Study:
+    """One launcher run of the short study in `root` (output in files), and its processes."""
+
+    root: Path
+    env: dict
+    config: Path
+    runs: list = field(default_factory=list)  # launcher Popens, newest last
+
+    @property
+    def bags(self):
+        """The study's recordings folder."""
+        return self.root / 'bags' / 'fault'
+
+    def launch(self, *options, config=None):
+        """Start the launcher; returns its Popen (output in launch_<n>.log)."""
+        n = len(self.runs)
+        command = [sys.executable, '-m', 'fjr_dlcc.launch_study', '--config',
+                   str(config or self.config), '--out', str(self.root / 'out'), '--bags',
+                   str(self.root / 'bags'), '--no-progress', *options]
+        log = self.root / f'launch_{n}.log'
+        launcher = start_in_own_group(command, self.env, self.root, log, log)
+        self.runs.append(launcher)
+        return launcher
+
+    def output(self, n=-1):
+        """Everything run `n` wrote (stdout and stderr, interleaved)."""
+        return (self.root / f'launch_{len(self.runs) + n if n < 0 else n}.log').read_text(
+            errors='replace')
+
+    def wait_for(self, text, timeout=STUDY_S):
+        """Until the last run's output holds `text` (fails the test if it ends first)."""
+        deadline = time.monotonic() + timeout
+        while text not in self.output():
+            assert self.runs[-1].poll() is None or text in self.output(), (
+                f'the study ended before {text!r}:\n{self.output()[-3000:]}')
+            assert time.monotonic() < deadline, f'no {text!r} within {timeout} s'
+            time.sleep(0.005)
+
+    def child(self, name):
+        """Pid of the launcher's child running executable `name` (plant, controller, dlcc)."""
+        pid = self.runs[-1].pid
+        children = Path(f'/proc/{pid}/task/{pid}/children').read_text().split()
+        for child in children:
+            args = Path(f'/proc/{child}/cmdline').read_bytes().split(b'\0')
+            if any(a.endswith(f'/lib/fjr/{name}'.encode()) for a in args):
+                return int(child)
+        raise AssertionError(f"no {name} process among the launcher's children {children}")
+
+    def finish(self, since, timeout=STUDY_S):
+        """(exit code, seconds from `since`) of the last run; its process group must be gone."""
+        launcher = self.runs[-1]
+        try:
+            code = launcher.wait(timeout)
+        except subprocess.TimeoutExpired:
+            pytest.fail(f'the launcher did not exit within {timeout} s:\n{self.output()[-3000:]}')
+        seconds = time.monotonic() - since
+        deadline = time.monotonic() + 1.0  # the kernel reaps the group's last members
+        while group_exists(launcher.pid) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert not group_exists(launcher.pid), 'a process of the study remains'
+        return code, seconds
+
+    def stop(self):
+        """Stop every run still going (its whole process group)."""
+        for launcher in self.runs:
+            stop_group(launcher)
+
+
+@pytest.fixture
+def study(ros_workspace, fault_domain, tmp_path):
+    """A Study of the short config in tmp_path, its own domain; nothing of it remains after."""
+    env = node_env(ros_workspace, fault_domain, tmp_path / 'ros_log')
+    runs = Study(tmp_path, env, write_short_config(tmp_path / 'short.yaml'))
+    try:
+        yield runs
+    finally:
+        runs.stop()
+    leftovers = processes_running(ros_workspace.prefix / 'lib' / 'fjr')
+    assert leftovers == [], leftovers
+
+
+def kept_recordings(bags):
+    """{name: custom_data} of every recording folder in `bags`, each opened with rosbags."""
+    kept = {}
+    for folder in sorted(p for p in bags.iterdir() if p.is_dir()):
+        if PARTIAL.match(folder.name):
+            continue
+        with Reader(folder) as reader:
+            counts = {c.topic: c.msgcount for c in reader.connections}
+            assert counts['/joint_states'] > 0, folder
+            assert sum(1 for _ in reader.messages()) == reader.message_count, folder
+        info = yaml.safe_load((folder / 'metadata.yaml').read_text())
+        kept[folder.name] = info['rosbag2_bagfile_information']['custom_data']
+    return kept
+
+
+def partial_folders(bags):
+    """Names of BagWriter's temporary folders in `bags`."""
+    return sorted(p.name for p in bags.iterdir() if PARTIAL.match(p.name))
+
+
+def assert_aborted_cleanly(study, interfered=0):
+    """No summary (nothing counted); every kept recording a verdict, or `interfered` of them."""
+    assert not (study.root / 'out' / 'summary.json').exists()
+    outcomes = [c['outcome'] for c in kept_recordings(study.bags).values()]
+    assert sorted(outcomes).count('interfered') == interfered, outcomes
+    assert all(o in ('pass', 'fail', 'interfered') for o in outcomes), outcomes
+    assert 'Traceback' not in study.output(), study.output()[-5000:]
+
+
+def note(pytestconfig, case, code, seconds):
+    """Print a measured fault figure (README: Faults and guarantees)."""
+    report(pytestconfig, f'\nfault {case}: exit code {code}, {seconds:.2f} s from the fault to '
+                         'the end of every process')
+
+
+# -- a node killed mid-trial ---------------------------------------------------------------------
+
+@pytest.mark.parametrize('name', ['plant', 'controller', 'dlcc'])
+def test_kill_9_of_a_node_mid_trial_ends_the_study(study, name, pytestconfig):
+    """SIGKILL during the second trial: exit 1 within 5 s, the node named with its signal."""
+    study.launch()
+    study.wait_for('run 1: trial finished')
+    time.sleep(0.2)  # into trial 1: parameters, resets, then 1000 lockstep steps (~0.5 s)
+    pid = study.child(name)
+    os.kill(pid, signal.SIGKILL)
+    code, seconds = study.finish(time.monotonic())
+    note(pytestconfig, f'SIGKILL of {name} mid-trial', code, seconds)
+    assert code == 1, study.output()[-3000:]
+    assert seconds < EXIT_S
+    output = study.output()
+    assert f'error: {name} killed by SIGKILL (pid {pid}); the study is stopped' in output
+    if name != 'dlcc':  # the supervisor names what it was doing; it never blames the other node
+        assert 'interrupted by SIGTERM during trial 1 of link_fl (2 kg)' in output, output
+        other = {'plant': 'controller', 'controller': 'plant'}[name]
+        assert f'{other} killed' not in output and f'the {other} (' not in output
+    assert_aborted_cleanly(study)
+    assert len(kept_recordings(study.bags)) == 1  # trial 0; trial 1 was interrupted
+
+
+# -- signals to the launcher ---------------------------------------------------------------------
+
+@pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM, signal.SIGHUP],
+                         ids=lambda s: s.name)
+def test_a_signal_to_the_launcher_stops_every_process(study, signum, pytestconfig):
+    """Exit 128 + signal within 5 s; the supervisor names the trial it interrupted."""
+    launcher = study.launch()
+    study.wait_for('run 1: trial finished')
+    time.sleep(0.2)
+    launcher.send_signal(signum)
+    code, seconds = study.finish(time.monotonic())
+    note(pytestconfig, f'{signum.name} to the launcher', code, seconds)
+    assert code == 128 + signum, study.output()[-3000:]
+    assert seconds < EXIT_S
+    output = study.output()
+    assert f'interrupted by {signum.name}: stopping the study' in output
+    assert f'interrupted by {signum.name} during trial 1 of link_fl (2 kg)' in output, output
+    assert_aborted_cleanly(study)
+
+
+# -- a node that stops answering, without the launcher ------------------------------------------
+
+@pytest.mark.parametrize('name', ['plant', 'controller'])
+def test_a_stopped_node_ends_the_study_run_without_the_launcher(ros_workspace, fault_domain,
+                                                                tmp_path, name, pytestconfig):
+    """SIGSTOP of one node (as under `ros2 launch`): the supervisor names it within 5 s, exit 1.
+
+    No new state for stall_timeout (2 s), then no answer to get_parameters (1.5 s).
+    """
+    from ros_fixtures import NodeProcesses
+
+    env = node_env(ros_workspace, fault_domain, tmp_path / 'ros_log')
+    config = write_short_config(tmp_path / 'short.yaml')
+    nodes = NodeProcesses(ros_workspace, env, tmp_path / 'nodes')
+    started = {n: nodes.start(n, params_file=config) for n in ('plant', 'controller')}
+    try:
+        dlcc = nodes.start('dlcc', f'bags:={tmp_path / "bags"}', f'out:={tmp_path / "out"}',
+                           'progress:=false', params_file=config)
+        assert started['plant'].wait_for_output('run 1: trial finished', STUDY_S), (
+            dlcc.output())
+        time.sleep(0.2)
+        os.kill(started[name].pid, signal.SIGSTOP)
+        start = time.monotonic()
+        code = dlcc.popen.wait(STUDY_S)
+        seconds = time.monotonic() - start
+    finally:
+        os.kill(started[name].pid, signal.SIGCONT)
+        remaining = nodes.stop_all()
+    note(pytestconfig, f'SIGSTOP of {name}, no launcher', code, seconds)
+    assert not remaining, remaining
+    assert code == 1, dlcc.output()[-3000:]
+    assert seconds < EXIT_S
+    other = {'plant': 'controller', 'controller': 'plant'}[name]
+    assert (f'the {name} (/{name}) stopped answering during trial 1 of link_fl (2 kg)'
+            in dlcc.output()), dlcc.output()
+    assert f'the {other} (' not in dlcc.output()
+    assert not (tmp_path / 'out' / 'summary.json').exists()
+    assert list(kept_recordings(tmp_path / 'bags' / 'fault')) == ['link_fl_000_0.000000kg']
+
+
+# -- a foreign publisher -------------------------------------------------------------------------
+
+def test_a_foreign_command_publisher_mid_study_ends_it_as_interfered(study, fault_domain,
+                                                                     pytestconfig, monkeypatch):
+    """[0, 0] at 100 Hz from another node: never integrated, the study ends naming the node.
+
+    Depending on when DDS matches the new publisher, its commands reach a trial (recorded as
+    interfered, without a verdict) or the check before the next trial sees it in the graph.
+    """
+    from std_msgs.msg import Float64MultiArray
+
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    study.launch()
+    study.wait_for('run 1: trial finished')
+    intruder = Probe(fault_domain, name='intruder')
+    try:
+        publisher = intruder.publisher(COMMANDS, Float64MultiArray)
+        start = time.monotonic()
+        while study.runs[-1].poll() is None and time.monotonic() - start < 3.0:
+            publisher.publish(Float64MultiArray(data=[0.0, 0.0]))
+            intruder.spin_for(0.01)
+        code, seconds = study.finish(start)
+    finally:
+        intruder.close()
+    note(pytestconfig, 'a foreign command publisher', code, seconds)
+    assert code == 1, study.output()[-3000:]
+    assert seconds < EXIT_S
+    interfered = check_interference(study, COMMANDS, pytestconfig)
+    if interfered:
+        assert int(interfered['foreign_commands']) > 0
+        assert 'not from the controller reached the plant' in interfered['interference']
+
+
+def check_interference(study, topic, pytestconfig):
+    """The study ended naming /intruder: before a trial, or a trial recorded as interfered.
+
+    Returns the custom_data of the interfered recording (None if none): no verdict, and only
+    the controller's commands in it.
+    """
+    output = study.output()
+    interfered = {n: c for n, c in kept_recordings(study.bags).items()
+                  if c['outcome'] == 'interfered'}
+    assert_aborted_cleanly(study, interfered=len(interfered))
+    if not interfered:
+        assert f'{topic} is also published by /intruder' in output, output
+        report(pytestconfig, '  (seen in the graph before a trial: refused)')
+        return None
+    ((name, custom),) = interfered.items()
+    assert custom['foreign_publishers'] == '/intruder' and 'passed' not in custom
+    assert 'another node (/intruder) interfered during trial' in output, output
+    with Reader(study.bags / name) as reader:
+        wanted = [c for c in reader.connections if c.topic == COMMANDS]
+        tags = {decode_command(raw)[0] for _, _, raw in reader.messages(connections=wanted)}
+    assert len(tags) == 1 and tags.pop().startswith('/controller#')
+    report(pytestconfig, f'  (trial {name} recorded as interfered: {custom["interference"]})')
+    return custom
+
+
+def test_a_study_does_not_run_beside_a_foreign_state_publisher(study, fault_domain, monkeypatch,
+                                                               pytestconfig):
+    """A node publishing on /joint_states before the study starts: refused, named.
+
+    The graph check before the first trial refuses, or, as a node that runs already can stay
+    unseen by new nodes for one DDS announcement period (3 s), the check before a later trial,
+    or the one as a trial ends (that trial is then recorded as interfered).
+    """
+    from sensor_msgs.msg import JointState
+
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    intruder = Probe(fault_domain, name='intruder')
+    try:
+        intruder.publisher('/joint_states', JointState)
+        start = time.monotonic()
+        study.launch()
+        code, seconds = study.finish(start)
+    finally:
+        intruder.close()
+    note(pytestconfig, 'a foreign state publisher before the study (whole run)', code, seconds)
+    assert code == 1, study.output()[-3000:]
+    assert seconds < STUDY_S
+    interfered = check_interference(study, '/joint_states', pytestconfig)
+    if interfered:
+        assert '/joint_states is also published by /intruder' in interfered['interference']
+
+
+# -- recordings: a kill while one is written, then the rerun ------------------------------------
+
+def test_a_kill_during_a_bag_write_then_a_rerun_completes_the_same_study(study, pytestconfig):
+    """SIGKILL of the supervisor while it writes a bag; the rerun reuses the finished trials.
+
+    The supervisor is stopped (SIGSTOP) as soon as a temporary recording folder appears and
+    killed if the folder is still there, i.e. mid-write (else it continues; bounded attempts).
+    The rerun removes the temporary folder, runs only the missing trials, and its summary is
+    the uninterrupted in-process study's.
+    """
+    launcher = study.launch()
+    study.wait_for('study fault: link_fl')
+    dlcc = study.child('dlcc')
+    killed = None
+    deadline = time.monotonic() + STUDY_S
+    while killed is None and launcher.poll() is None and time.monotonic() < deadline:
+        names = [p.name for p in study.bags.iterdir()]
+        partial = [n for n in names if PARTIAL.match(n)]
+        if partial and any(TRIAL_FOLDER.match(n) for n in names):  # a trial is kept already
+            os.kill(dlcc, signal.SIGSTOP)
+            if (study.bags / partial[0]).exists():
+                os.kill(dlcc, signal.SIGKILL)
+                killed = time.monotonic()
+            else:
+                os.kill(dlcc, signal.SIGCONT)
+        time.sleep(0.0002)
+    assert killed is not None, 'no recording was caught while being written'
+    code, seconds = study.finish(killed)
+    note(pytestconfig, 'SIGKILL of dlcc during a bag write', code, seconds)
+    assert code == 1 and seconds < EXIT_S
+    assert f'error: dlcc killed by SIGKILL (pid {dlcc})' in study.output()
+    finished = kept_recordings(study.bags)
+    assert finished and all(c['outcome'] in ('pass', 'fail') for c in finished.values())
+    assert not (study.root / 'out' / 'summary.json').exists()
+    (partial,) = partial_folders(study.bags)
+
+    start = time.monotonic()
+    study.launch()
+    code, seconds = study.finish(start)
+    report(pytestconfig, f'  rerun: {TRIALS - len(finished)} trials run, {len(finished)} '
+                         f'reused, {seconds:.1f} s')
+    assert code == 0, study.output()[-3000:]
+    output = study.output()
+    assert f'removed {study.bags / partial}' in output
+    assert partial_folders(study.bags) == []
+    assert f'{len(finished)} trial(s) reused from {study.bags}' in output
+    assert output.count('trial finished after') == TRIALS - len(finished)
+    kept = kept_recordings(study.bags)
+    assert len(kept) == TRIALS and all(c['outcome'] in ('pass', 'fail') for c in kept.values())
+    for name, custom in finished.items():
+        assert kept[name] == custom  # reused as it was
+    ros = yaml.safe_load((study.root / 'out' / 'summary.json').read_text())
+    pure = run_and_report(load_config(study.config), study.root / 'in_process',
+                          show_progress=False)
+    assert same(without_recordings(ros['controllers']), without_recordings(pure['controllers']))
+    assert [t['recording'] for t in ros['controllers']['link_fl']['search']['trials']] == [
+        str(study.bags / name) for name in kept]  # names sort in trial order
+
+    changed = write_short_config(study.root / 'changed.yaml', {'study': {'max_payload': 9.0}})
+    start = time.monotonic()
+    study.launch(config=changed)
+    code, seconds = study.finish(start)
+    assert code == 2 and seconds < EXIT_S
+    assert ("holds the recordings of another configuration of study 'fault' "
+            '(config.study.max_payload: 8.0 → 9.0)') in study.output()
+    assert 'starting ' not in study.output()
+
+
+# -- bad input before any work -------------------------------------------------------------------
+
+def unwritable_folder(tmp_path):
+    """A folder this process cannot create files in (root: sysfs, which refuses files)."""
+    if os.geteuid() == 0:
+        return Path('/sys')
+    folder = tmp_path / 'read_only'
+    folder.mkdir()
+    folder.chmod(0o555)
+    return folder
+
+
+@pytest.mark.parametrize('case', ['unwritable', 'missing parent'])
+def test_a_bad_bags_folder_fails_before_any_process_starts(study, tmp_path, case):
+    """The launcher checks the bags folder first: exit 2 in well under 5 s, the path named."""
+    parent = unwritable_folder(tmp_path) if case == 'unwritable' else tmp_path / 'missing'
+    bags = parent / 'fjr_bags'
+    start = time.monotonic()
+    launcher = start_in_own_group(
+        [sys.executable, '-m', 'fjr_dlcc.launch_study', '--config', str(study.config),
+         '--bags', str(bags), '--out', str(tmp_path / 'out'), '--no-progress'],
+        study.env, tmp_path, tmp_path / 'bad.log', tmp_path / 'bad.log')
+    study.runs.append(launcher)
+    code, seconds = study.finish(start)
+    output = (tmp_path / 'bad.log').read_text()
+    assert code == 2 and seconds < EXIT_S, output
+    expected = (f'bags folder {parent} is not writable' if case == 'unwritable'
+                else f'bags folder {bags}: its parent {parent} does not exist')
+    assert expected in output, output
+    assert 'starting ' not in output
+    assert not bags.exists()
+
+
+def test_the_supervisor_alone_refuses_a_bad_bags_folder_without_waiting_for_nodes(
+        ros_workspace, fault_domain, tmp_path):
+    """`ros2 run fjr dlcc` with an unwritable bags folder: exit 2 at once (no plant needed)."""
+    from ros_fixtures import NodeProcesses
+
+    env = node_env(ros_workspace, fault_domain, tmp_path / 'ros_log')
+    nodes = NodeProcesses(ros_workspace, env, tmp_path / 'nodes')
+    parent = unwritable_folder(tmp_path)
+    try:
+        dlcc = nodes.start('dlcc', f'bags:={parent / "fjr_bags"}', f'out:={tmp_path / "out"}',
+                           params_file=write_short_config(tmp_path / 'short.yaml'))
+        code = dlcc.popen.wait(STUDY_S)
+    finally:
+        remaining = nodes.stop_all()
+    assert not remaining
+    assert code == 2, dlcc.output()
+    assert f'bags folder {parent} is not writable' in dlcc.output()
+    assert 'waiting' not in dlcc.output()
