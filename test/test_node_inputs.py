@@ -1,0 +1,167 @@
+"""What the nodes accept: tagged commands only (when told), integer values for floats, ~/stop.
+
+The tag check: decode_command against rclpy's serialization; the plant (an executable, started
+as in test_nodes) integrating only commands of its `command_source` tag, counting and naming
+the others in its end-of-trial /diagnostics; the controller's tag in its commands and in its
+~/reset answer. Integer parameters: a params file with `m1: 1` (rclpy types it integer) gives
+the nodes the floats fjr_sim.params gives the pure tools. Reference for the plant's steps:
+fjr_sim.plant.Plant from the same state.
+"""
+
+from pathlib import Path
+import re
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.serialization import serialize_message
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from test_nodes import plant_end, run_id_of, states_of, wait_for_plant_and_controller
+import yaml
+
+from fjr_controller.node import tag_of
+from fjr_dlcc.decode import decode_command
+from fjr_sim.node import COMMAND_TOPIC
+from fjr_sim.plant import Plant
+
+PAPER_YAML = Path(__file__).resolve().parent.parent / 'config' / 'paper.yaml'
+TAG = '/controller#0123abcd'
+TAG_PATTERN = re.compile(r'^/controller#[0-9a-f]{8}$')
+
+
+def command(data, tag=None):
+    """A Float64MultiArray of `data`, its first layout dimension labelled `tag` (if given)."""
+    msg = Float64MultiArray(data=list(data))
+    if tag is not None:
+        msg.layout.dim = [MultiArrayDimension(label=tag, size=2, stride=2)]
+    return msg
+
+
+def test_decode_command_gives_the_tag_and_the_data():
+    """Reference: rclpy's serialization of the same message."""
+    for msg, tag in ((command([0.5, -0.25], TAG), TAG), (command([1.0, 2.0]), ''),
+                     (command([], 'x'), 'x')):
+        assert decode_command(serialize_message(msg)) == (tag, tuple(msg.data))
+
+
+def test_tag_of_a_reset_answer():
+    assert tag_of(f'link_fl, gains [1.0, 2.0], commands tagged {TAG}') == TAG
+    assert tag_of('link_fl, gains [1.0, 2.0]') == ''
+
+
+def test_the_plant_integrates_only_commands_of_its_command_source(ros_nodes, ros_probe,
+                                                                  paper_config):
+    """Untagged and other-tag commands: not stepped, counted, their publisher named."""
+    plant = ros_nodes.start('plant', f'command_source:={TAG}')
+    probe = ros_probe
+    subscription, states = probe.collect('/joint_states', JointState)
+    _, diagnostics = probe.collect('/diagnostics', DiagnosticArray)
+    publisher = probe.publisher(COMMAND_TOPIC, Float64MultiArray)
+    assert probe.spin_until(lambda: publisher.get_subscription_count() >= 1
+                            and subscription.get_publisher_count() >= 1, 30)
+    probe.spin_for(0.5)
+    ok, message = probe.trigger('/plant/start')
+    assert ok, message
+    assert probe.spin_until(lambda: len(states) == 1)
+    for msg in (command([0.05, -0.02]), command([0.05, -0.02], '/controller#ffffffff'),
+                command([0.05, -0.02], '/teleop#1')):
+        publisher.publish(msg)
+    assert plant.wait_for_output(f"not tagged '{TAG}'", 10), plant.output()
+    probe.spin_for(1.0)
+    assert len(states) == 1, 'a command of another tag advanced the plant'
+    publisher.publish(command([0.05, -0.02], TAG))
+    assert probe.spin_until(lambda: len(states) == 2), 'the tagged command was not answered'
+    c = paper_config
+    reference = Plant(c.robot, c.motor, c.plant, 0.0, c.controller.period_ns,
+                      states_of(states)[0])
+    reference.step(0.05, -0.02)
+    assert states_of(states)[1] == reference.state
+    assert probe.trigger('/plant/stop') == (True, 'stopped')
+    assert probe.spin_until(lambda: plant_end(diagnostics, run_id_of(message)) is not None)
+    _, values = plant_end(diagnostics, run_id_of(message))
+    assert values['command_source'] == TAG and values['foreign_commands'] == '3'
+    assert values['foreign_publishers'] == ('/controller (another instance), /fjr_test_probe, '
+                                            '/teleop')
+    assert values['steps'] == '1' and values['rejected_commands'] == '0'
+    assert plant.alive()
+
+
+def test_the_controller_tags_its_commands_and_names_the_tag_at_reset(ros_nodes, ros_probe,
+                                                                     paper_config):
+    """Every command carries /controller#<8 hex digits>, the tag ~/reset answers with."""
+    plant = ros_nodes.start('plant')
+    ros_nodes.start('controller')
+    probe = ros_probe
+    _, commands = probe.collect(COMMAND_TOPIC, Float64MultiArray)
+    _, diagnostics = probe.collect('/diagnostics', DiagnosticArray)
+    wait_for_plant_and_controller(probe)
+    ok, answer = probe.trigger('/controller/reset')
+    tag = tag_of(answer)
+    assert ok and TAG_PATTERN.match(tag), answer
+    assert probe.set_parameters('plant', {'command_source': tag})[0].successful
+    assert probe.trigger('/plant/reset')[0]
+    ok, message = probe.trigger('/plant/start')
+    assert ok, message
+    assert probe.spin_until(lambda: plant_end(diagnostics, run_id_of(message)) is not None, 120)
+    _, values = plant_end(diagnostics, run_id_of(message))
+    assert values['steps'] == '5000' and values['foreign_commands'] == '0'
+    assert probe.spin_until(lambda: len(commands) >= 5001)
+    assert {(d.label, d.size, d.stride) for c in commands for d in c.layout.dim} == {(tag, 2, 2)}
+    assert all(len(c.layout.dim) == 1 for c in commands)
+    assert plant.alive()
+
+
+def test_integers_where_floats_are_expected_are_taken_as_floats(ros_nodes, ros_probe, tmp_path):
+    """`m1: 1`, `poles: [-10]`, `payload: 1` in the params file; an integer set at run time."""
+    document = yaml.safe_load(PAPER_YAML.read_text())
+    params = document['/**']['ros__parameters']
+    params['robot']['m1'] = 1
+    params['controller']['poles'] = [-10]
+    params['payload'] = 1
+    params['command_timeout'] = 10
+    path = tmp_path / 'integers.yaml'
+    path.write_text(yaml.safe_dump(document, sort_keys=False))
+    plant = ros_nodes.start('plant', params_file=path)
+    controller = ros_nodes.start('controller', params_file=path)
+    assert plant.wait_for_output('plant ready: payload 1 kg', 30), plant.output()
+    assert controller.wait_for_output('controller ready: link_fl, gains [10000.0, 4000.0, '
+                                      '600.0, 40.0]', 30), controller.output()
+    probe = ros_probe
+    wait_for_plant_and_controller(probe)
+    values = probe.get_parameters('plant', ['robot.m1', 'payload', 'command_timeout',
+                                            'controller.poles'])
+    assert values == {'robot.m1': 1.0, 'payload': 1.0, 'command_timeout': 10.0,
+                      'controller.poles': [-10.0]}
+    assert all(isinstance(v, float) for v in (values['robot.m1'], values['payload']))
+    (result,) = probe.set_parameters('controller', {'payload': 2})
+    assert result.successful, result.reason
+    assert probe.get_parameters('controller', ['payload']) == {'payload': 2.0}
+    assert probe.trigger('/controller/reset')[0]
+
+
+def test_the_plant_survives_ends_of_trial_at_info_then_warning_level(ros_nodes, ros_probe):
+    """Finished (logged at info), timed out and stopped (warning), finished again.
+
+    rclpy refuses a logging call site whose severity changes; the plant's one call site for
+    both killed it at its first warning-level end after an info-level one. The controller's
+    commands are ignored (another command_source) to time a trial out or stop it mid-way.
+    """
+    plant = ros_nodes.start('plant', 'path.duration:=0.05', 'command_timeout:=0.5')
+    ros_nodes.start('controller', 'path.duration:=0.05')
+    probe = ros_probe
+    _, diagnostics = probe.collect('/diagnostics', DiagnosticArray)
+    wait_for_plant_and_controller(probe)
+    ends = []
+    for source, stop in (('', False), (TAG, False), (TAG, True), ('', False)):
+        assert probe.set_parameters('plant', {'command_source': source})[0].successful
+        assert probe.trigger('/controller/reset')[0] and probe.trigger('/plant/reset')[0]
+        ok, message = probe.trigger('/plant/start')
+        assert ok, message
+        run = run_id_of(message)
+        if stop:
+            assert probe.trigger('/plant/stop') == (True, 'stopped')
+        assert probe.spin_until(lambda run=run: plant_end(diagnostics, run) is not None)
+        ends.append(plant_end(diagnostics, run)[0].message)
+    assert ends == ['trial finished', 'no valid command answered step 0 within 0.5 s',
+                    'stopped by ~/stop', 'trial finished']
+    assert plant.alive(), plant.output()
+    assert 'Logger severity cannot be changed' not in plant.output()

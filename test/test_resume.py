@@ -1,0 +1,161 @@
+"""fjr_dlcc.resume: the study's recordings folder is checked before any work and resumed exactly.
+
+References: a trial of the pure loop (fjr_controller.trial.simulate) written as the supervisor
+records it (the recorder's CDR encoders) must come back from the bag as the same Trial, bit for
+bit, as fjr_controller.trial.run_trial gives it; the folder checks against folders made here.
+"""
+
+from dataclasses import replace
+import os
+
+import numpy as np
+import pytest
+import yaml
+
+from fjr_controller.trial import run_trial, setup_trial, simulate
+from fjr_dlcc.recorder import (
+    BagWriter,
+    encode_float64_multi_array,
+    encode_joint_state,
+    partial_directory,
+)
+from fjr_dlcc.resume import (
+    COMMAND_TOPIC,
+    STATE_TOPIC,
+    STUDY_FILE,
+    StudyFolderError,
+    check_study_folder,
+    evaluate_recorded,
+    prepare_study_folder,
+    recorded_trial,
+    study_document,
+    trial_folder_name,
+)
+from fjr_sim.state import JOINT_NAMES
+
+TAG = '/controller#0123abcd'
+
+
+@pytest.fixture(scope='module')
+def short_config(paper_config):
+    """The paper's robot on a 0.2 s path (200 steps), one method."""
+    return replace(paper_config, path=replace(paper_config.path, duration=0.2),
+                   study=replace(paper_config.study, name='resume', methods=('link_fl',)))
+
+
+def write_trial(path, setup, index, outcome='pass', extra=None):
+    """The pure loop's trial recorded in `path` as the supervisor does (states, commands)."""
+    states, commands, reason = simulate(setup)
+    custom = {'method': setup.config.controller.method, 'trial_index': str(index),
+              'payload_kg': repr(setup.payload), 'outcome': outcome, 'reason': reason,
+              **(extra or {})}
+    period = setup.period_ns
+    with BagWriter(path, custom) as bag:
+        bag.add_topic(STATE_TOPIC, 'sensor_msgs/msg/JointState')
+        bag.add_topic(COMMAND_TOPIC, 'std_msgs/msg/Float64MultiArray')
+        for k, x in enumerate(states):
+            bag.write(STATE_TOPIC, encode_joint_state(
+                k * period, JOINT_NAMES, x[:4], x[4:], (0.0,) * 4), k * period)
+        for k, tau in enumerate(commands[:len(states) - 1 if reason else len(states)]):
+            bag.write(COMMAND_TOPIC, encode_float64_multi_array(tau, [(TAG, 2, 2)]), k * period)
+    return path
+
+
+def trials_equal(a, b):
+    """Two Trials with identical arrays (NaN equal to NaN) and fields."""
+    for name in ('t', 'state', 'tau_cmd', 'tau', 'tip', 'tip_d', 'tip_error',
+                 'joint_utilization'):
+        assert np.array_equal(getattr(a, name), getattr(b, name), equal_nan=True), name
+    assert (a.method, a.payload, a.gains, a.reason, a.complete) == (
+        b.method, b.payload, b.gains, b.reason, b.complete)
+    return True
+
+
+@pytest.mark.parametrize('payload', [0.5, 3.0])
+def test_a_recorded_trial_comes_back_as_the_same_trial(tmp_path, short_config, payload):
+    """Reference run_trial: states, commands and every derived array identical.
+
+    At 3 kg the runaway limit is lowered below the rotor speeds of the path's second half
+    (0.002 rad/s at t = 0.1 s), so that the trial diverges and ends early, commands NaN-padded.
+    """
+    config = short_config if payload < 1 else replace(
+        short_config, plant=replace(short_config.plant, runaway_speed=0.002))
+    setup = setup_trial(config, payload)
+    path = write_trial(tmp_path / trial_folder_name('link_fl', 2, payload), setup, 2)
+    found = recorded_trial(path, 'link_fl', 2, payload)
+    assert found is not None
+    rebuilt = evaluate_recorded(setup, *found)
+    reference = run_trial(config, payload)
+    assert trials_equal(rebuilt, reference)
+    assert bool(reference.reason) == (payload > 1)
+
+
+def test_a_recording_without_a_verdict_or_of_another_trial_is_not_reused(tmp_path,
+                                                                         short_config):
+    setup = setup_trial(short_config, 1.0)
+    interfered = write_trial(tmp_path / 'a', setup, 0, outcome='interfered')
+    failed = write_trial(tmp_path / 'b', setup, 0, extra={'recording_error': 'OSError: full'})
+    good = write_trial(tmp_path / 'c', setup, 0)
+    assert recorded_trial(interfered, 'link_fl', 0, 1.0) is None
+    assert recorded_trial(failed, 'link_fl', 0, 1.0) is None
+    assert recorded_trial(good, 'link_fl', 1, 1.0) is None  # another index
+    assert recorded_trial(good, 'link_fl', 0, 1.0 + 1e-9) is None  # another payload
+    assert recorded_trial(good, 'rotor_fl', 0, 1.0) is None
+    assert recorded_trial(tmp_path / 'missing', 'link_fl', 0, 1.0) is None
+    assert recorded_trial(good, 'link_fl', 0, 1.0) is not None
+
+
+def test_study_yaml_is_written_once_and_a_different_configuration_is_refused(tmp_path,
+                                                                             short_config):
+    folder, removed = prepare_study_folder(tmp_path / 'bags', short_config)
+    assert folder == tmp_path / 'bags' / 'resume' and removed == []
+    document = yaml.safe_load((folder / STUDY_FILE).read_text())
+    assert document == study_document(short_config)
+    assert prepare_study_folder(tmp_path / 'bags', short_config)[0] == folder  # the same: ok
+    changed = replace(short_config, robot=replace(short_config.robot, m1=2.0))
+    with pytest.raises(StudyFolderError, match=r'another configuration .*config\.robot\.m1: '
+                                               r'1\.0 → 2\.0.*--fresh'):
+        check_study_folder(tmp_path / 'bags', changed)
+    assert check_study_folder(tmp_path / 'bags', changed, fresh=True) == folder
+
+
+def test_fresh_removes_the_studys_recordings_only(tmp_path, short_config):
+    folder, _ = prepare_study_folder(tmp_path / 'bags', short_config)
+    trial = write_trial(folder / trial_folder_name('link_fl', 0, 0.0),
+                        setup_trial(short_config, 0.0), 0)
+    partial = partial_directory(folder / 'link_fl_001_1.000000kg', pid=2**22 + 1)  # no such pid
+    partial.mkdir()
+    (folder / 'notes.txt').write_text('mine')
+    (folder / 'plots').mkdir()
+    changed = replace(short_config, robot=replace(short_config.robot, m1=2.0))
+    folder, removed = prepare_study_folder(tmp_path / 'bags', changed, fresh=True)
+    assert removed == [trial, partial]
+    assert sorted(p.name for p in folder.iterdir()) == ['notes.txt', 'plots', STUDY_FILE]
+    assert yaml.safe_load((folder / STUDY_FILE).read_text()) == study_document(changed)
+
+
+def test_recordings_without_study_yaml_are_not_resumed(tmp_path, short_config):
+    folder = tmp_path / 'bags' / 'resume'
+    write_trial(folder / trial_folder_name('link_fl', 0, 0.0), setup_trial(short_config, 0.0), 0)
+    with pytest.raises(StudyFolderError, match=f'{folder} holds trial recordings but no '
+                                               'study.yaml'):
+        check_study_folder(tmp_path / 'bags', short_config)
+
+
+def test_bad_bags_folders_are_refused_before_anything_is_created(tmp_path, short_config):
+    with pytest.raises(StudyFolderError, match=f'bags folder {tmp_path}/missing/bags: its parent '
+                                               f'{tmp_path}/missing does not exist'):
+        check_study_folder(tmp_path / 'missing' / 'bags', short_config)
+    (tmp_path / 'file').write_text('')
+    with pytest.raises(StudyFolderError, match=f'bags folder {tmp_path}/file is not a folder'):
+        check_study_folder(tmp_path / 'file', short_config)
+    if os.geteuid() == 0:
+        unwritable = tmp_path.root + 'sys'  # sysfs takes no files, not even from root
+    else:
+        unwritable = tmp_path / 'read_only'
+        unwritable.mkdir()
+        unwritable.chmod(0o555)
+    with pytest.raises(StudyFolderError, match=f'bags folder {unwritable} is not writable'):
+        check_study_folder(os.path.join(unwritable, 'bags'), short_config)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        ['file', *(['read_only'] if os.geteuid() else [])])
