@@ -287,8 +287,8 @@ def remove_partial_recordings(parent):
     """Delete the temporary folders of recordings whose writer died in `parent`; their paths.
 
     Only folders named `<name>.partial-<pid>` (BagWriter's pattern) holding nothing but what
-    BagWriter writes (`<name>_0.mcap`, metadata.yaml), and whose process is
-    gone or is this one (a writer of this process closes its folder before returning).
+    BagWriter writes (`<name>_0.mcap`, metadata.yaml), and whose process is gone or is this
+    one (a writer of this process closes its folder before returning).
     """
     removed = []
     parent = Path(parent)

@@ -9,7 +9,8 @@ Lockstep (default): `~/start` publishes the state at t = 0; each valid command a
 state is held, clipped to the motor band, over one control period and the next state published,
 until the path's last sample has been answered or the state runs away. Free-running (demos): a
 wall-clock timer steps the plant holding the last command. Parameter changes take effect at
-`~/reset`.
+`~/reset`. With `command_source` set (the supervisor sets the controller's tag), a command of any
+other tag is never integrated: it is counted and its publishers named in `/diagnostics`.
 """
 
 from dataclasses import asdict, fields

@@ -2,6 +2,7 @@
 
     ros2 launch fjr study.launch.py
     ros2 launch fjr study.launch.py config:=/path/to/params.yaml
+    ros2 launch fjr study.launch.py fresh:=true    # start over instead of resuming the study
 
 Needs a full ROS 2 install (ros2cli, launch, launch_ros). The three nodes read the same
 parameters file (default: the installed share/fjr/config/paper.yaml) and run on simulated time;
@@ -39,7 +40,8 @@ def generate_launch_description():
     dlcc = Node(package='fjr', executable='dlcc', name='dlcc', output='screen',
                 parameters=[*parameters, {
                     'out': ParameterValue(LaunchConfiguration('out'), value_type=str),
-                    'bags': ParameterValue(LaunchConfiguration('bags'), value_type=str)}])
+                    'bags': ParameterValue(LaunchConfiguration('bags'), value_type=str),
+                    'fresh': ParameterValue(LaunchConfiguration('fresh'), value_type=bool)}])
     actions = [
         DeclareLaunchArgument('config', default_value=default_config,
                               description='ROS 2 parameters file for all three nodes'),
@@ -47,6 +49,9 @@ def generate_launch_description():
                               description='report folder (empty: results/<study.name>)'),
         DeclareLaunchArgument('bags', default_value='bags',
                               description='recordings root: <bags>/<study.name>/<trial>/'),
+        DeclareLaunchArgument('fresh', default_value='false',
+                              description="true: remove the study's recordings first instead "
+                                          'of reusing the complete ones'),
     ]
     if 'ROS_AUTOMATIC_DISCOVERY_RANGE' not in os.environ:  # DDS stays on this host
         actions.append(SetEnvironmentVariable('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST'))

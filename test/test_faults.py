@@ -11,6 +11,7 @@ study (fjr_dlcc.study.run_and_report, the reference test_ros_study checks the RO
 against). Fault times are measured and printed; README "Faults and guarantees" quotes them.
 """
 
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 import os
 from pathlib import Path
@@ -271,6 +272,16 @@ def test_a_stopped_node_ends_the_study_run_without_the_launcher(ros_workspace, f
 
 # -- a foreign publisher -------------------------------------------------------------------------
 
+@contextmanager
+def intruder_node(domain):
+    """A node named /intruder in `domain` (this process, its own context), closed after."""
+    node = Probe(domain, name='intruder')
+    try:
+        yield node
+    finally:
+        node.close()
+
+
 def test_a_foreign_command_publisher_mid_study_ends_it_as_interfered(study, fault_domain,
                                                                      pytestconfig, monkeypatch):
     """[0, 0] at 100 Hz from another node: never integrated, the study ends naming the node.
@@ -283,16 +294,13 @@ def test_a_foreign_command_publisher_mid_study_ends_it_as_interfered(study, faul
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     study.launch()
     study.wait_for('run 1: trial finished')
-    intruder = Probe(fault_domain, name='intruder')
-    try:
+    with intruder_node(fault_domain) as intruder:
         publisher = intruder.publisher(COMMANDS, Float64MultiArray)
         start = time.monotonic()
         while study.runs[-1].poll() is None and time.monotonic() - start < 3.0:
             publisher.publish(Float64MultiArray(data=[0.0, 0.0]))
             intruder.spin_for(0.01)
         code, seconds = study.finish(start)
-    finally:
-        intruder.close()
     note(pytestconfig, 'a foreign command publisher', code, seconds)
     assert code == 1, study.output()[-3000:]
     assert seconds < EXIT_S
@@ -338,14 +346,11 @@ def test_a_study_does_not_run_beside_a_foreign_state_publisher(study, fault_doma
     from sensor_msgs.msg import JointState
 
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    intruder = Probe(fault_domain, name='intruder')
-    try:
+    with intruder_node(fault_domain) as intruder:
         intruder.publisher('/joint_states', JointState)
         start = time.monotonic()
         study.launch()
         code, seconds = study.finish(start)
-    finally:
-        intruder.close()
     note(pytestconfig, 'a foreign state publisher before the study (whole run)', code, seconds)
     assert code == 1, study.output()[-3000:]
     assert seconds < STUDY_S

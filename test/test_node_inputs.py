@@ -13,9 +13,14 @@ import re
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.serialization import serialize_message
-from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
-from test_nodes import plant_end, run_id_of, states_of, wait_for_plant_and_controller
+from test_nodes import (
+    plant_end,
+    plant_started_alone,
+    run_id_of,
+    states_of,
+    wait_for_plant_and_controller,
+)
 import yaml
 
 from fjr_controller.node import tag_of
@@ -51,17 +56,9 @@ def test_tag_of_a_reset_answer():
 def test_the_plant_integrates_only_commands_of_its_command_source(ros_nodes, ros_probe,
                                                                   paper_config):
     """Untagged and other-tag commands: not stepped, counted, their publisher named."""
-    plant = ros_nodes.start('plant', f'command_source:={TAG}')
     probe = ros_probe
-    subscription, states = probe.collect('/joint_states', JointState)
-    _, diagnostics = probe.collect('/diagnostics', DiagnosticArray)
-    publisher = probe.publisher(COMMAND_TOPIC, Float64MultiArray)
-    assert probe.spin_until(lambda: publisher.get_subscription_count() >= 1
-                            and subscription.get_publisher_count() >= 1, 30)
-    probe.spin_for(0.5)
-    ok, message = probe.trigger('/plant/start')
-    assert ok, message
-    assert probe.spin_until(lambda: len(states) == 1)
+    plant, states, diagnostics, publisher, message = plant_started_alone(
+        ros_nodes, probe, f'command_source:={TAG}')
     for msg in (command([0.05, -0.02]), command([0.05, -0.02], '/controller#ffffffff'),
                 command([0.05, -0.02], '/teleop#1')):
         publisher.publish(msg)

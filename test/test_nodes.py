@@ -204,11 +204,12 @@ def test_free_running_mode_steps_on_a_wall_clock_timer(ros_nodes, ros_probe, pyt
 MALFORMED = ([1.0], [1.0, 2.0, 3.0], [math.nan, 0.0], [0.0, math.inf], [])
 
 
-def test_malformed_commands_are_rejected_and_the_plant_keeps_running(ros_nodes, ros_probe,
-                                                                    paper_config):
-    """Wrong length or non-finite commands: logged, not stepped; a valid one still is."""
-    plant = ros_nodes.start('plant')
-    probe = ros_probe
+def plant_started_alone(ros_nodes, probe, *parameters):
+    """A plant (`parameters`) in a trial at its first state, the probe its command publisher.
+
+    Returns (plant, states, diagnostics, command publisher, the ~/start answer).
+    """
+    plant = ros_nodes.start('plant', *parameters)
     subscription, states = probe.collect('/joint_states', JointState)
     _, diagnostics = probe.collect('/diagnostics', DiagnosticArray)
     publisher = probe.publisher(COMMAND_TOPIC, Float64MultiArray)
@@ -218,6 +219,14 @@ def test_malformed_commands_are_rejected_and_the_plant_keeps_running(ros_nodes, 
     ok, message = probe.trigger('/plant/start')
     assert ok, message
     assert probe.spin_until(lambda: len(states) == 1)
+    return plant, states, diagnostics, publisher, message
+
+
+def test_malformed_commands_are_rejected_and_the_plant_keeps_running(ros_nodes, ros_probe,
+                                                                    paper_config):
+    """Wrong length or non-finite commands: logged, not stepped; a valid one still is."""
+    probe = ros_probe
+    plant, states, diagnostics, publisher, message = plant_started_alone(ros_nodes, probe)
 
     for data in MALFORMED:
         publisher.publish(Float64MultiArray(data=data))
