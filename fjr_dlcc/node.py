@@ -135,10 +135,11 @@ class Interrupted(BaseException):
 
 
 class Interruption:
-    """Turns the first SIGINT, SIGTERM or SIGHUP into Interrupted in the main thread.
+    """Turns SIGINT, SIGTERM and SIGHUP into Interrupted (the first one's) in the main thread.
 
-    Inside `deferred()` (a recording being written) it is raised when the block ends; after
-    `hold()` (the shutdown has begun) signals are only noted.
+    Raised by the handler, again by `check()` (in case a __del__ swallowed it) and by each
+    later signal, until `hold()` (the shutdown has begun). Inside `deferred()` (a recording
+    being written) it is raised when the block ends.
     """
 
     SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
@@ -146,7 +147,7 @@ class Interruption:
     def __init__(self):
         self.signum = None
         self._depth = 0
-        self._done = False
+        self._held = False
 
     def install(self):
         """Handle the signals from now on (call from the main thread)."""
@@ -155,7 +156,12 @@ class Interruption:
 
     def hold(self):
         """From now on only note signals."""
-        self._done = True
+        self._held = True
+
+    def check(self):
+        """Raise Interrupted if a signal came (outside `deferred()`, before `hold()`)."""
+        if not self._depth:
+            self._raise()
 
     @contextmanager
     def deferred(self):
@@ -174,8 +180,7 @@ class Interruption:
             self._raise()
 
     def _raise(self):
-        if self.signum is not None and not self._done:
-            self._done = True
+        if self.signum is not None and not self._held:
             raise Interrupted(self.signum)
 
 
@@ -253,6 +258,7 @@ class SupervisorNode(Node):
             description='show a progress bar of the trials'))
         accept_integers_for_doubles(self)
         self._deferred = interruption.deferred if interruption else nullcontext
+        self._check_signals = interruption.check if interruption else lambda: None
         self.activity = 'while starting'  # what an interruption or a lost node interrupts
         self._capture = None
         self._loop = SubscriptionLoop(self)
@@ -351,6 +357,7 @@ class SupervisorNode(Node):
         future.add_done_callback(lambda _: done.set())
         start = time.monotonic()
         while not done.wait(self._stall_s()):
+            self._check_signals()
             waited = time.monotonic() - start
             self._check_alive((role,), f'{what}: no answer for {waited:.1f} s')
             if waited >= SERVICE_TIMEOUT_S:
@@ -550,6 +557,7 @@ class SupervisorNode(Node):
         seen = -1
         timeout = self.get_parameter('trial_timeout').value
         while not capture.done.wait(WATCH_S):
+            self._check_signals()
             now = time.monotonic()
             count = len(capture.states) + len(capture.commands)
             if count != seen:
@@ -702,6 +710,7 @@ def main(args=None):
         spinner.start()
         node.run_study()
     except Interrupted as stop:
+        interruption.hold()
         what = node.activity if node is not None else 'while starting'
         resume = ('; rerun the same command to resume'
                   if node is not None and node._folder is not None else '')

@@ -16,6 +16,7 @@ other tag is never integrated: it is counted and its publishers named in `/diagn
 from dataclasses import asdict, fields
 import math
 import os
+import signal
 import sys
 import threading
 import time
@@ -317,8 +318,15 @@ def stamp_of(ns):
 
 
 def run(node_class, args=None):
-    """The standard main of an fjr node: init, spin until Ctrl-C or shutdown, clean up."""
+    """The standard main of an fjr node: init, spin until Ctrl-C or shutdown, clean up.
+
+    On SIGINT and SIGTERM rclpy's own handler shuts the context down, which ends the spin.
+    Python's KeyboardInterrupt is not raised on top (it can land anywhere, e.g. in a __del__
+    that swallows it with a traceback), and an executor that meets the context already shut
+    down (rclpy raises RCLError then) ends as quietly.
+    """
     ensure_localhost_discovery()
+    signal.signal(signal.SIGINT, lambda signum, frame: None)  # rclpy chains to it after its own
     rclpy.init(args=args)
     node = None
     code = 0
@@ -327,6 +335,9 @@ def run(node_class, args=None):
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except _rclpy.RCLError:
+        if rclpy.ok():
+            raise
     except (ConfigError, PathError, InvalidParameterTypeException,
             InvalidParameterValueException) as error:
         rclpy.logging.get_logger(node_class.__name__).fatal(f'bad configuration: {error}')
