@@ -33,7 +33,7 @@ DISCOVERY_RANGE = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
 PR_SET_PDEATHSIG = 1
 POLL_S = 0.05  # how often the processes are looked at [s]
 STOPPED_S = 1.0  # a process stopped (state T) this long counts as not answering [s]
-STOP_S = (2.5, 1.0, 1.0)  # waits after the first signal, SIGTERM and SIGKILL when stopping [s]
+STOP_S = (2.0, 0.5, 1.0)  # waits after the first signal, SIGTERM and SIGKILL when stopping [s]
 SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 

@@ -39,7 +39,7 @@ from rclpy.exceptions import (
     InvalidParameterValueException,
     ParameterUninitializedException,
 )
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -72,6 +72,7 @@ RELIABLE = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
 LARGEST = sys.float_info.max
 UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'  # rmw's name of a node not yet discovered
 UNNAMED = 'a node not named yet'
+SPIN_POLL_S = 0.25  # longest wait of a node's executor before it looks at its context [s]
 LOOKUP_S = 0.5  # least wall time between two graph lookups of foreign publishers [s]
 
 _PARAMETER_TYPES = {
@@ -320,19 +321,24 @@ def stamp_of(ns):
 def run(node_class, args=None):
     """The standard main of an fjr node: init, spin until Ctrl-C or shutdown, clean up.
 
-    On SIGINT and SIGTERM rclpy's own handler shuts the context down, which ends the spin.
-    Python's KeyboardInterrupt is not raised on top (it can land anywhere, e.g. in a __del__
-    that swallows it with a traceback), and an executor that meets the context already shut
-    down (rclpy raises RCLError then) ends as quietly.
+    On SIGINT and SIGTERM rclpy's own handler shuts the context down. Python's KeyboardInterrupt
+    is not raised on top (it can land anywhere, e.g. in a __del__ that swallows it with a
+    traceback). The executor waits at most SPIN_POLL_S at a time: rclpy's handler can shut the
+    context down between two waits of rclpy.spin, whose next wait then never returns (seen
+    here about once in 20 stops); and one that meets the context already shut down (rclpy
+    raises RCLError then) ends as quietly.
     """
     ensure_localhost_discovery()
     signal.signal(signal.SIGINT, lambda signum, frame: None)  # rclpy chains to it after its own
     rclpy.init(args=args)
     node = None
+    executor = SingleThreadedExecutor()
     code = 0
     try:
         node = node_class()
-        rclpy.spin(node)
+        executor.add_node(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=SPIN_POLL_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except _rclpy.RCLError:
@@ -343,6 +349,7 @@ def run(node_class, args=None):
         rclpy.logging.get_logger(node_class.__name__).fatal(f'bad configuration: {error}')
         code = 2
     finally:
+        executor.shutdown()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

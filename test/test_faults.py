@@ -84,20 +84,22 @@ class Study:
         return self.root / 'bags' / 'fault'
 
     def launch(self, *options, config=None):
-        """Start the launcher; returns its Popen (output in launch_<n>.log)."""
+        """Start the launcher; returns its Popen (output in launch_<n>.stdout and .stderr)."""
         n = len(self.runs)
         command = [sys.executable, '-m', 'fjr_dlcc.launch_study', '--config',
                    str(config or self.config), '--out', str(self.root / 'out'), '--bags',
                    str(self.root / 'bags'), '--no-progress', *options]
-        log = self.root / f'launch_{n}.log'
-        launcher = start_in_own_group(command, self.env, self.root, log, log)
+        log = self.root / f'launch_{n}'
+        launcher = start_in_own_group(command, self.env, self.root, log.with_suffix('.stdout'),
+                                      log.with_suffix('.stderr'))
         self.runs.append(launcher)
         return launcher
 
-    def output(self, n=-1):
-        """Everything run `n` wrote (stdout and stderr, interleaved)."""
-        return (self.root / f'launch_{len(self.runs) + n if n < 0 else n}.log').read_text(
-            errors='replace')
+    def output(self):
+        """Everything the last run wrote: stdout, then stderr."""
+        log = self.root / f'launch_{len(self.runs) - 1}'
+        return ''.join(log.with_suffix(suffix).read_text(errors='replace')
+                       for suffix in ('.stdout', '.stderr'))
 
     def wait_for(self, text, timeout=STUDY_S):
         """Until the last run's output holds `text` (fails the test if it ends first)."""
@@ -188,24 +190,32 @@ def note(pytestconfig, case, code, seconds):
 
 # -- a node killed mid-trial ---------------------------------------------------------------------
 
-@pytest.mark.parametrize('name', ['plant', 'controller', 'dlcc'])
-def test_kill_9_of_a_node_mid_trial_ends_the_study(study, name, pytestconfig):
-    """SIGKILL during the second trial: exit 1 within 5 s, the node named with its signal."""
+@pytest.mark.parametrize(('name', 'signum'), [
+    ('plant', signal.SIGKILL), ('controller', signal.SIGKILL), ('dlcc', signal.SIGKILL),
+    ('controller', signal.SIGSTOP)], ids=lambda v: getattr(v, 'name', v))
+def test_a_node_killed_or_stopped_mid_trial_ends_the_study(study, name, signum, pytestconfig):
+    """SIGKILL (or SIGSTOP) during the second trial: exit 1 within 5 s, the node named.
+
+    The launcher names the node and how it ended; the supervisor, stopped by it, names the
+    trial; the other node is never blamed. A stopped node counts after STOPPED_S (1 s).
+    """
     study.launch()
     study.wait_for('run 1: trial finished')
     time.sleep(0.2)  # into trial 1: parameters, resets, then 1000 lockstep steps (~0.5 s)
     pid = study.child(name)
-    os.kill(pid, signal.SIGKILL)
+    os.kill(pid, signum)
     code, seconds = study.finish(time.monotonic())
-    note(pytestconfig, f'SIGKILL of {name} mid-trial', code, seconds)
+    note(pytestconfig, f'{signum.name} of {name} mid-trial', code, seconds)
     assert code == 1, study.output()[-3000:]
     assert seconds < EXIT_S
     output = study.output()
-    assert f'error: {name} killed by SIGKILL (pid {pid}); the study is stopped' in output
-    if name != 'dlcc':  # the supervisor names what it was doing; it never blames the other node
+    ended = ('killed by SIGKILL' if signum == signal.SIGKILL
+             else 'is stopped (SIGSTOP?) for 1 s')
+    assert f'error: {name} {ended} (pid {pid}); the study is stopped' in output, output
+    if name != 'dlcc':
         assert 'interrupted by SIGTERM during trial 1 of link_fl (2 kg)' in output, output
         other = {'plant': 'controller', 'controller': 'plant'}[name]
-        assert f'{other} killed' not in output and f'the {other} (' not in output
+        assert f'error: {other}' not in output and f'the {other} (' not in output
     assert_aborted_cleanly(study)
     assert len(kept_recordings(study.bags)) == 1  # trial 0; trial 1 was interrupted
 
@@ -440,7 +450,7 @@ def unwritable_folder(tmp_path):
 
 
 @pytest.mark.parametrize('case', ['unwritable', 'missing parent'])
-def test_a_bad_bags_folder_fails_before_any_process_starts(study, tmp_path, case):
+def test_a_bad_bags_folder_fails_before_any_process_starts(study, tmp_path, case, pytestconfig):
     """The launcher checks the bags folder first: exit 2 in well under 5 s, the path named."""
     parent = unwritable_folder(tmp_path) if case == 'unwritable' else tmp_path / 'missing'
     bags = parent / 'fjr_bags'
@@ -448,10 +458,11 @@ def test_a_bad_bags_folder_fails_before_any_process_starts(study, tmp_path, case
     launcher = start_in_own_group(
         [sys.executable, '-m', 'fjr_dlcc.launch_study', '--config', str(study.config),
          '--bags', str(bags), '--out', str(tmp_path / 'out'), '--no-progress'],
-        study.env, tmp_path, tmp_path / 'bad.log', tmp_path / 'bad.log')
+        study.env, tmp_path, tmp_path / 'bad.stdout', tmp_path / 'bad.stderr')
     study.runs.append(launcher)
     code, seconds = study.finish(start)
-    output = (tmp_path / 'bad.log').read_text()
+    note(pytestconfig, f'bags folder {case} (the whole run)', code, seconds)
+    output = (tmp_path / 'bad.stdout').read_text() + (tmp_path / 'bad.stderr').read_text()
     assert code == 2 and seconds < EXIT_S, output
     expected = (f'bags folder {parent} is not writable' if case == 'unwritable'
                 else f'bags folder {bags}: its parent {parent} does not exist')
