@@ -58,7 +58,7 @@ import yaml
 
 from fjr_controller.node import tag_of
 from fjr_controller.trial import setup_trial
-from fjr_dlcc.decode import decode_clock, decode_command, decode_joint_state
+from fjr_dlcc.decode import decode_clock, decode_command
 from fjr_dlcc.recorder import (
     ERROR,
     OK,
@@ -504,11 +504,10 @@ class SupervisorNode(Node):
     def _check_interference(self, recorded, index, values, tags, received):
         """Record the trial as interfered (InterferedError) if another node could have acted.
 
-        Commands of another tag (the plant's count, or captured here: `tags`); states other
-        than the plant's n at k·period, or more commands of the controller than states (it
-        answered another node's states): `received` = (states, the controller's commands)
-        captured; another publisher on either topic as the trial ends (it was matched while the
-        trial ran).
+        Commands of another tag (the plant's count, or captured here: `tags`); more states than
+        the plant's, or more commands of the controller than states (it answered another node's
+        states): `received` = (states, the controller's commands) captured; another publisher
+        on either topic as the trial ends (it was matched while the trial ran).
         """
         setup = recorded.setup
         controller = self._names['controller']
@@ -520,14 +519,13 @@ class SupervisorNode(Node):
             reasons.append(f'{count} command(s) on {COMMAND_TOPIC} not from the controller '
                            'reached the plant (it integrated none of them)')
         states, commands = received
-        expected = [k * setup.period_ns for k in range(len(recorded.trial.t))]
-        if (states != len(expected)
-                or [decode_joint_state(raw)[0] for raw in recorded.states] != expected):
-            reasons.append(f'{states} states arrived on /joint_states for {len(expected)} of '
-                           'the plant (at k·period)')
-        if commands > len(expected):
-            reasons.append(f'the controller sent {commands} commands for {len(expected)} '
-                           'states (it answered states of another node)')
+        expected = len(recorded.trial.t)  # the plant's, all delivered (reliable): any more are not
+        if states != expected:
+            reasons.append(f'{states} states arrived on /joint_states for {expected} of the '
+                           'plant')
+        if commands > expected:
+            reasons.append(f'the controller sent {commands} commands for {expected} states (it '
+                           'answered states of another node)')
         foreign, transient = self._graph()
         if foreign or transient:
             reasons += foreign + transient
