@@ -400,23 +400,27 @@ class SupervisorNode(Node):
                 foreign.append(f'{topic} is also published by {", ".join(others)}')
         return foreign, transient
 
-    def _check_graph(self, refusing, grace):
-        """InterferedError (`refusing`: why) unless only our nodes are on the study's topics.
-
-        What may be transient is waited for up to `grace` [s] first.
-        """
+    def _settled_graph(self, grace):
+        """_graph() once nothing transient is left, another node is seen, or `grace` [s] ends."""
         deadline = time.monotonic() + grace
-        while True:
-            foreign, transient = self._graph()
-            if foreign or (transient and time.monotonic() > deadline):
-                raise InterferedError(f'{refusing}: {"; ".join(foreign + transient)}')
-            if not transient:
-                return
+        foreign, transient = self._graph()
+        while transient and not foreign and time.monotonic() < deadline:
             self.get_logger().warning(
                 f'{"; ".join(transient)}: waiting up to {grace:g} s for the graph to settle '
                 '(a killed node stays in it until its DDS lease ends)',
                 throttle_duration_sec=5.0)
             time.sleep(0.1)
+            foreign, transient = self._graph()
+        return foreign, transient
+
+    def _check_graph(self, refusing, grace):
+        """InterferedError (`refusing`: why) unless only our nodes are on the study's topics.
+
+        What may be transient is waited for up to `grace` [s] first.
+        """
+        foreign, transient = self._settled_graph(grace)
+        if foreign or transient:
+            raise InterferedError(f'{refusing}: {"; ".join(foreign + transient)}')
 
     def wait_for_nodes(self, timeout=30.0):
         """Block until plant and controller are matched and alone on the study's topics.
@@ -526,14 +530,17 @@ class SupervisorNode(Node):
         if commands > expected:
             reasons.append(f'the controller sent {commands} commands for {expected} states (it '
                            'answered states of another node)')
-        foreign, transient = self._graph()
-        if foreign or transient:
-            reasons += foreign + transient
+        foreign, transient = self._settled_graph(UNNAMED_S)  # a new node named, if it can be
+        reasons += foreign + transient
         if not reasons:
             return
+        unnamed = False
         for topic, owner in (('/joint_states', self._names['plant']), (COMMAND_TOPIC, controller)):
-            names.update(n for n in publisher_names(self, topic) if n not in (owner, UNNAMED))
-        shown = ', '.join(sorted(names)) or 'a node no longer in the graph'
+            others = [n for n in publisher_names(self, topic) if n != owner]
+            unnamed = unnamed or UNNAMED in others
+            names.update(n for n in others if n != UNNAMED)
+        gone = 'a node no longer in the graph'
+        shown = ', '.join(sorted(names)) or (UNNAMED if unnamed else gone)
         trial = recorded.trial
         path = self._study_folder(setup.config) / trial_folder_name(
             trial.method, index, trial.payload)

@@ -27,6 +27,7 @@ from ros_fixtures import (
     claim_domain,
     group_exists,
     node_env,
+    nodes_in_domain,
     report,
     start_in_own_group,
     stop_group,
@@ -48,12 +49,17 @@ SHORT = {'path': {'duration': 1.0},
          'study': {'name': 'fault', 'methods': ['link_fl'], 'payload_step': 2.0,
                    'tolerance': 1.0, 'probe_steps': 0, 'max_payload': 8.0}}
 TRIALS = 6  # of the short study: 0, 2, 4, 6 (fails), 5, 1 kg
+DOMAIN_CHECK_S = 0.5
 
 
 @pytest.fixture
 def fault_domain():
-    """A ROS_DOMAIN_ID for this test alone (an flock, as ros_domain_id, released after)."""
-    domain, lock = claim_domain()
+    """A ROS_DOMAIN_ID for this test alone (an flock, as ros_domain_id, released after).
+
+    Its graph is watched for other nodes for DOMAIN_CHECK_S, not the fixture's 1.5 s: the flock
+    is what keeps other test runs out, and fifteen tests would pay a second each.
+    """
+    domain, lock = claim_domain(in_use=lambda d: nodes_in_domain(d, DOMAIN_CHECK_S))
     try:
         yield domain
     finally:
@@ -83,12 +89,12 @@ class Study:
         """The study's recordings folder."""
         return self.root / 'bags' / 'fault'
 
-    def launch(self, *options, config=None):
+    def launch(self, *options, config=None, bags=None):
         """Start the launcher; returns its Popen (output in launch_<n>.stdout and .stderr)."""
         n = len(self.runs)
         command = [sys.executable, '-m', 'fjr_dlcc.launch_study', '--config',
                    str(config or self.config), '--out', str(self.root / 'out'), '--bags',
-                   str(self.root / 'bags'), '--no-progress', *options]
+                   str(bags or self.root / 'bags'), '--no-progress', *options]
         log = self.root / f'launch_{n}'
         launcher = start_in_own_group(command, self.env, self.root, log.with_suffix('.stdout'),
                                       log.with_suffix('.stderr'))
@@ -450,19 +456,23 @@ def unwritable_folder(tmp_path):
 
 
 @pytest.mark.parametrize('case', ['unwritable', 'missing parent'])
-def test_a_bad_bags_folder_fails_before_any_process_starts(study, tmp_path, case, pytestconfig):
-    """The launcher checks the bags folder first: exit 2 in well under 5 s, the path named."""
+def test_a_bad_bags_folder_fails_before_any_process_starts(ros_env, tmp_path, case,
+                                                          pytestconfig):
+    """The launcher checks the bags folder first: exit 2 in well under 5 s, the path named.
+
+    No node starts (the launcher has not loaded rclpy yet), so no domain of its own is needed.
+    """
     parent = unwritable_folder(tmp_path) if case == 'unwritable' else tmp_path / 'missing'
     bags = parent / 'fjr_bags'
-    start = time.monotonic()
-    launcher = start_in_own_group(
-        [sys.executable, '-m', 'fjr_dlcc.launch_study', '--config', str(study.config),
-         '--bags', str(bags), '--out', str(tmp_path / 'out'), '--no-progress'],
-        study.env, tmp_path, tmp_path / 'bad.stdout', tmp_path / 'bad.stderr')
-    study.runs.append(launcher)
-    code, seconds = study.finish(start)
+    study = Study(tmp_path, ros_env, write_short_config(tmp_path / 'short.yaml'))
+    try:
+        start = time.monotonic()
+        study.launch(bags=bags)
+        code, seconds = study.finish(start)
+    finally:
+        study.stop()
     note(pytestconfig, f'bags folder {case} (the whole run)', code, seconds)
-    output = (tmp_path / 'bad.stdout').read_text() + (tmp_path / 'bad.stderr').read_text()
+    output = study.output()
     assert code == 2 and seconds < EXIT_S, output
     expected = (f'bags folder {parent} is not writable' if case == 'unwritable'
                 else f'bags folder {bags}: its parent {parent} does not exist')
