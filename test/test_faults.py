@@ -437,6 +437,7 @@ def test_a_kill_during_a_bag_write_then_a_rerun_completes_the_same_study(study, 
     start = time.monotonic()
     study.launch(config=changed)
     code, seconds = study.finish(start)
+    note(pytestconfig, 'a rerun with another configuration (the whole run)', code, seconds)
     assert code == 2 and seconds < EXIT_S
     assert ("holds the recordings of another configuration of study 'fault' "
             '(config.study.max_payload: 8.0 → 9.0)') in study.output()
