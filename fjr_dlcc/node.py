@@ -3,10 +3,13 @@
 For each trial it sets payload, method, gains and initial state on the controller and plant
 nodes (SetParametersAtomically), resets the controller (its answer names the tag of its
 commands) and the plant (told to integrate that tag only: its `command_source`), starts the
-plant (std_srvs/Trigger), captures `/joint_states`, `/effort_controller/commands`, `/clock` and
-`/diagnostics` as they flow, waits for the plant's end-of-trial diagnostic, evaluates the trial
-with the same engine as the in-process study, and records it as a rosbag2 folder under
-`bags/<study>/`. When every method is done it writes summary.json and the report, then exits.
+plant (std_srvs/Trigger), captures `/joint_states` (what the controller saw), the plant's true
+state `/fjr/true_joint_states`, `/effort_controller/commands`, `/clock` and `/diagnostics` as they
+flow, waits for the plant's end-of-trial diagnostic, evaluates the trial with the same engine as
+the in-process study (the verdict on the true state), and records it as a rosbag2 folder under
+`bags/<study>/`. Robust draws (`robust.draws`) run one after the other, each draw's true plant
+and noise seed set on the plant. When every search is done it writes summary.json and the
+report, then exits.
 
 What it does when something goes wrong (README, "Faults and guarantees"):
 
@@ -32,7 +35,6 @@ from dataclasses import replace
 import json
 import os
 from pathlib import Path
-import shutil
 import signal
 import sys
 import threading
@@ -69,12 +71,13 @@ from fjr_dlcc.recorder import (
     encode_point_stamped,
 )
 from fjr_dlcc.resume import (
+    RecordedTrials,
     StudyFolderError,
+    TrialKey,
     evaluate_recorded,
     prepare_study_folder,
-    recorded_trial,
-    trial_folder_name,
 )
+from fjr_dlcc.store import OutputFolderError
 from fjr_dlcc.study import print_table, run_and_report
 from fjr_sim import __version__
 from fjr_sim.node import (
@@ -93,14 +96,16 @@ from fjr_sim.node import (
     load_defaults,
     publisher_names,
 )
-from fjr_sim.params import SECTIONS, ConfigError
+from fjr_sim.params import SECTIONS, UNCERTAIN, ConfigError
 from fjr_sim.path import PathError
+from fjr_sim.topics import TRUE_STATE_TOPIC
 
-PLANT_SECTIONS = ('robot', 'motor', 'path', 'controller', 'plant')
+PLANT_SECTIONS = ('robot', 'motor', 'path', 'controller', 'plant', 'plant_error', 'sensing')
 QOS = QosProfile(depth=RELIABLE.depth)  # as the nodes offer them: reliable, volatile
 CONTROLLER_SECTIONS = ('robot', 'path', 'controller')
 TOPICS = {
     '/joint_states': 'sensor_msgs/msg/JointState',
+    TRUE_STATE_TOPIC: 'sensor_msgs/msg/JointState',
     COMMAND_TOPIC: 'std_msgs/msg/Float64MultiArray',
     '/clock': 'rosgraph_msgs/msg/Clock',
     '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
@@ -211,6 +216,7 @@ class Capture:
 
     def __init__(self):
         self.states, self.commands, self.clock, self.diagnostics = [], [], [], []
+        self.true_states = []
         self.done = threading.Event()
         self.end = None  # the plant's end-of-trial DiagnosticStatus
         self.run_id = None
@@ -220,7 +226,8 @@ class Recorded(NamedTuple):
     """What a trial's recording holds: serialized messages and the evaluated Trial."""
 
     setup: object  # fjr_controller.trial.TrialSetup
-    states: list  # serialized JointStates, k = 0 … n − 1
+    states: list  # serialized JointStates the controller saw, k = 0 … n − 1
+    true_states: list  # serialized true JointStates, k = 0 … n − 1
     commands: list  # the controller's serialized commands the plant applied
     clock: list
     diagnostics: list  # the plant's end-of-trial DiagnosticArray
@@ -264,6 +271,7 @@ class SupervisorNode(Node):
         self._loop = SubscriptionLoop(self)
         for topic, kind, callback in (
                 ('/joint_states', JointState, self._on_state),
+                (TRUE_STATE_TOPIC, JointState, self._on_true_state),
                 (COMMAND_TOPIC, Float64MultiArray, self._on_command),
                 ('/clock', ClockMsg, self._on_clock)):
             self._loop.subscribe(kind, topic, callback, RELIABLE, raw=True)
@@ -288,9 +296,8 @@ class SupervisorNode(Node):
         self._plant_stop = client(Trigger, 'plant', 'stop')
         self._controller_reset = client(Trigger, 'controller', 'reset')
         self._folder = None  # bags/<study>/ once run_study has prepared it
-        self._counts = {}  # method -> trials recorded (or reused) so far
-        self._reused = 0
-        self._last = None  # Recorded of the last trial run, or the Path of the one reused
+        self._trials = None  # its RecordedTrials, once run_study has prepared it
+        self._last = None  # Recorded of the last trial run
         self._loop.start()
 
     def destroy_node(self):
@@ -304,6 +311,11 @@ class SupervisorNode(Node):
         capture = self._capture  # once: the main thread may end the trial meanwhile
         if capture is not None:
             capture.states.append(raw)
+
+    def _on_true_state(self, raw):
+        capture = self._capture  # once: the main thread may end the trial meanwhile
+        if capture is not None:
+            capture.true_states.append(raw)
 
     def _on_command(self, raw):
         capture = self._capture  # once: the main thread may end the trial meanwhile
@@ -449,16 +461,15 @@ class SupervisorNode(Node):
     def run_trial(self, config, payload):
         """The trial of `config.controller` at `payload` [kg], run over the ROS nodes.
 
-        Reused from its recording instead if run_study found it complete in the bags folder.
+        `config` carries the trial's truth (a robust draw's plant_error and sensing seed); the
+        study asked the recordings (RecordedTrials.load) for this trial just before.
         """
-        method = config.controller.method
-        index = self._counts.get(method, 0)
-        self.activity = f'during trial {index} of {method} ({payload:g} kg)'
+        key = self._trials.current
+        index, method = key.index, key.method
+        drawn = '' if key.draw is None else f' draw {key.draw}'
+        self.activity = f'during trial {index} of {method}{drawn} ({payload:g} kg)'
         setup = setup_trial(config, payload)
-        reused = self._reuse(setup, method, index)
-        if reused is not None:
-            return reused
-        self._check_graph(f'refusing to run trial {index} of {method}', UNNAMED_S)
+        self._check_graph(f'refusing to run trial {index} of {method}{drawn}', UNNAMED_S)
         self._set(self._controller_params, [
             *section_parameters(config, CONTROLLER_SECTIONS),
             Parameter('payload', value=payload)], 'controller parameters')
@@ -493,19 +504,20 @@ class SupervisorNode(Node):
             else:
                 tags.append(command_tag)
         states = capture.states[:steps + 1]
+        true_states = capture.true_states[:steps + 1]
         # A trial that ended early has no command at its last state (as in the pure loop), even
         # if the controller's answer to it arrived: the plant never applied it.
         answered = len(states) if finished else max(len(states) - 1, 0)
         reason = '' if finished else (status.message if status else 'the plant did not report')
-        trial = evaluate_recorded(setup, states, commands[:answered], reason)
-        recorded = Recorded(setup, states, commands[:answered], capture.clock,
+        trial = evaluate_recorded(setup, states, commands[:answered], reason, true_states)
+        recorded = Recorded(setup, states, true_states, commands[:answered], capture.clock,
                             capture.diagnostics, trial)
-        self._check_interference(recorded, index, values, tags,
+        self._check_interference(recorded, key, values, tags,
                                  (len(capture.states), len(commands)))
         self._last = recorded
         return trial
 
-    def _check_interference(self, recorded, index, values, tags, received):
+    def _check_interference(self, recorded, key, values, tags, received):
         """Record the trial as interfered (InterferedError) if another node could have acted.
 
         Commands of another tag (the plant's count, or captured here: `tags`); more states than
@@ -513,7 +525,6 @@ class SupervisorNode(Node):
         states): `received` = (states, the controller's commands) captured; another publisher
         on either topic as the trial ends (it was matched while the trial ran).
         """
-        setup = recorded.setup
         controller = self._names['controller']
         count = max(int(values.get('foreign_commands', '0')), len(tags))
         names = {n for n in values.get('foreign_publishers', '').split(', ') if n}
@@ -541,15 +552,13 @@ class SupervisorNode(Node):
             names.update(n for n in others if n != UNNAMED)
         gone = 'a node no longer in the graph'
         shown = ', '.join(sorted(names)) or (UNNAMED if unnamed else gone)
-        trial = recorded.trial
-        path = self._study_folder(setup.config) / trial_folder_name(
-            trial.method, index, trial.payload)
+        path = self._trials.path(key)
         why = '; '.join(reasons)
         status = DiagnosticStatus(ERROR, 'fjr/dlcc: trial interfered', f'interfered: {shown}',
                                   'fjr_dlcc', (('interference', why),
                                                ('foreign_commands', str(count)),
                                                ('foreign_publishers', shown)))
-        self._write(path, recorded, index, '', {
+        self._write(path, recorded, key, '', {
             'outcome': 'interfered', 'interference': why, 'foreign_commands': str(count),
             'foreign_publishers': shown}, status)
         raise InterferedError(
@@ -581,48 +590,27 @@ class SupervisorNode(Node):
         """Until `states` states, `commands` commands and the /clock of `end_ns` have arrived."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            if (len(capture.states) >= states and len(capture.commands) >= commands
-                    and capture.clock and decode_clock(capture.clock[-1]) == end_ns):
+            if (len(capture.states) >= states and len(capture.true_states) >= states
+                    and len(capture.commands) >= commands and capture.clock
+                    and decode_clock(capture.clock[-1]) == end_ns):
                 return
             time.sleep(0.001)
         raise TrialError(
             f'the recording is incomplete: {len(capture.states)}/{states} states, '
+            f'{len(capture.true_states)}/{states} true states, '
             f'{len(capture.commands)}/{commands} commands and the /clock at the end '
             f'({end_ns} ns) arrived')
 
-    def _reuse(self, setup, method, index):
-        """The Trial of this trial's complete recording in the study folder, or None."""
-        if self._folder is None:
-            return None
-        path = self._folder / trial_folder_name(method, index, setup.payload)
-        if not path.exists():
-            return None
-        found = recorded_trial(path, method, index, setup.payload)
-        if found is None:
-            self.get_logger().warning(f'{path} is not a complete trial with a verdict (an '
-                                      'interfered trial?): it is run again and replaced')
-            shutil.rmtree(path)
-            return None
-        self._last = path
-        self._reused += 1
-        return evaluate_recorded(setup, *found)
-
     # Recording -----------------------------------------------------------------------------
 
-    def _study_folder(self, config):
-        return self._folder or Path(self.get_parameter('bags').value) / config.study.name
+    def _stale(self, path):
+        self.get_logger().warning(f'{path} is not a complete trial with a verdict (an '
+                                  'interfered trial?): it is run again and replaced')
 
-    def record(self, record):
-        """Write the last trial's rosbag2 recording, its verdict and reproduction metadata."""
-        method = record.trial.method
-        self._counts[method] = self._counts.get(method, 0) + 1
-        self.activity = (f'after trial {record.index} of {method} (setting up the next trial, '
-                         'or writing the summary and report)')
-        if isinstance(self._last, Path):  # reused: the recording is there already
-            record.recording = str(self._last)
-            return
-        path = self._study_folder(self._last.setup.config) / trial_folder_name(
-            method, record.index, record.payload)
+    def record(self, record, path):
+        """Write the last trial's rosbag2 recording `path`, its verdict and reproduction data."""
+        self.activity = (f'after trial {record.index} of {record.trial.method} (setting up the '
+                         'next trial, or writing the summary and report)')
         v = record.verdict
         verdict = {
             'outcome': 'pass' if v.passed else 'fail',
@@ -636,17 +624,20 @@ class SupervisorNode(Node):
             OK if v.passed else ERROR, 'fjr/dlcc: trial verdict',
             'pass' if v.passed else f'fail: {v.binding.name}', 'fjr_dlcc',
             tuple((k, value) for k, value in verdict.items() if k != 'outcome'))
-        self._write(path, self._last, record.index, record.purpose, verdict, status)
-        record.recording = str(path)
+        key = TrialKey(record.trial.method, record.index, record.payload, record.draw)
+        self._write(path, self._last, key, record.purpose, verdict, status)
 
-    def _write(self, path, recorded, index, purpose, outcome, status):
-        """The rosbag2 folder `path` of a trial; `outcome` and `status` say what it was."""
+    def _write(self, path, recorded, key, purpose, outcome, status):
+        """The rosbag2 folder `path` of trial `key`; `outcome` and `status` say what it was."""
         setup, trial = recorded.setup, recorded.trial
         config = setup.config
         period = setup.period_ns
         custom = {
             'fjr_version': __version__, 'study': config.study.name, 'method': trial.method,
-            'trial_index': str(index), 'purpose': purpose,
+            'trial_index': str(key.index), 'purpose': purpose,
+            'draw': '' if key.draw is None else str(key.draw),
+            'robust_seed': str(config.robust.seed), 'sensing_seed': str(config.sensing.seed),
+            'plant_error': json.dumps({n: getattr(config.plant_error, n) for n in UNCERTAIN}),
             'payload_kg': repr(setup.payload), 'model_payload_kg': repr(setup.model_payload),
             'gains': json.dumps(list(setup.gains)),
             'initial_state': json.dumps([float(x) for x in setup.x0]),
@@ -661,6 +652,8 @@ class SupervisorNode(Node):
                 bag.add_topic(topic, kind, QOS)
             for k, raw in enumerate(recorded.states):
                 bag.write('/joint_states', raw, k * period)
+            for k, raw in enumerate(recorded.true_states):
+                bag.write(TRUE_STATE_TOPIC, raw, k * period)
             for raw in recorded.clock:
                 bag.write('/clock', raw, decode_clock(raw))
             for k, raw in enumerate(recorded.commands):  # those the plant applied
@@ -690,11 +683,13 @@ class SupervisorNode(Node):
         self.activity = 'while waiting for the plant and controller'
         self.wait_for_nodes()
         self.get_logger().info(f'study {config.study.name}: {", ".join(config.study.methods)}')
-        summary = run_and_report(config, out, runner=self.run_trial, on_trial=self.record,
-                                 show_progress=self.get_parameter('progress').value)
+        self._trials = RecordedTrials(self._folder, self.record, self._stale)
+        summary = run_and_report(config, out, runner=self.run_trial, trials=self._trials,
+                                 show_progress=self.get_parameter('progress').value,
+                                 fresh=self.get_parameter('fresh').value)
         print_table(summary)
-        if self._reused:
-            self.get_logger().info(f'{self._reused} trial(s) reused from {self._folder}')
+        if self._trials.reused:
+            self.get_logger().info(f'{self._trials.reused} trial(s) reused from {self._folder}')
         print(f'recordings: {self._folder}/   report: {Path(out) / "report.md"}')
         return summary
 
@@ -726,7 +721,7 @@ def main(args=None):
             InvalidParameterValueException) as error:
         rclpy.logging.get_logger('dlcc').fatal(f'bad configuration: {error}')
         code = 2
-    except StudyFolderError as error:
+    except (StudyFolderError, OutputFolderError) as error:
         rclpy.logging.get_logger('dlcc').fatal(str(error))
         code = 2
     except (TrialError, OSError) as error:

@@ -13,6 +13,7 @@ from pathlib import Path
 import re
 import shutil
 import tempfile
+from typing import NamedTuple
 
 from rosbags.rosbag2 import Reader
 import yaml
@@ -22,12 +23,11 @@ from fjr_dlcc.decode import decode_command, decode_joint_state
 from fjr_dlcc.recorder import ERROR_KEY, remove_partial_recordings
 from fjr_sim import __version__
 from fjr_sim.state import joint_indices, state_from_joints
+from fjr_sim.topics import COMMAND_TOPIC, STATE_TOPIC, TRUE_STATE_TOPIC
 
 STUDY_FILE = 'study.yaml'
-STATE_TOPIC = '/joint_states'
-COMMAND_TOPIC = '/effort_controller/commands'
 OUTCOMES = ('pass', 'fail')  # custom_data['outcome'] of a trial that has a verdict
-TRIAL_FOLDER = re.compile(r'^[a-z_]+_\d{3,}_\d+\.\d{6}kg$')
+TRIAL_FOLDER = re.compile(r'^[a-z_]+(_d\d{4,})?_\d{3,}_\d+\.\d{6}kg$')
 SHOWN_DIFFERENCES = 5
 
 
@@ -35,9 +35,10 @@ class StudyFolderError(ValueError):
     """The recordings folder cannot take this study (the message names the path and why)."""
 
 
-def trial_folder_name(method, index, payload):
-    """`<method>_<NNN>_<payload>kg`, the folder of a trial's recording (payload [kg])."""
-    return f'{method}_{index:03d}_{payload:.6f}kg'
+def trial_folder_name(method, index, payload, draw=None):
+    """`<method>_<NNN>_<payload>kg` (robust draw D: `<method>_dDDDD_<NNN>_<payload>kg`)."""
+    drawn = '' if draw is None else f'_d{draw:04d}'
+    return f'{method}{drawn}_{index:03d}_{payload:.6f}kg'
 
 
 def study_document(config):
@@ -140,28 +141,36 @@ def prepare_study_folder(root, config, fresh=False):
     return folder, removed
 
 
-def evaluate_recorded(setup, states, commands, reason):
-    """The Trial of serialized JointStates and Float64MultiArray commands of a trial.
-
-    `commands` are those the plant applied, in order; samples past them get NaN (a trial that
-    ended early has no command at its last state, as in the pure loop).
-    """
+def _decoded_states(states):
     indices = None
     xs = []
     for raw in states:
         _, names, position, velocity, _ = decode_joint_state(raw)
         indices = indices or joint_indices(names)
         xs.append(state_from_joints(indices, position, velocity))
+    return xs
+
+
+def evaluate_recorded(setup, states, commands, reason, true_states):
+    """The Trial of a trial's serialized JointStates and Float64MultiArray commands.
+
+    `states` are what the controller saw (/joint_states), `true_states` the plant's true ones;
+    `commands` are those the plant applied, in order; samples past them get NaN (a trial that
+    ended early has no command at its last state, as in the pure loop).
+    """
+    truth = _decoded_states(true_states)
+    seen = None if setup.config.sensing.exact else _decoded_states(states)
     taus = [decode_command(raw)[1] for raw in commands]
-    taus += [(math.nan, math.nan)] * (len(xs) - len(taus))
-    return evaluate_samples(setup, xs, taus, reason)
+    taus += [(math.nan, math.nan)] * (len(truth) - len(taus))
+    return evaluate_samples(setup, truth, taus, reason, seen)
 
 
-def recorded_trial(path, method, index, payload):
-    """(states, commands, reason) recorded in `path` if it is a complete trial with a verdict.
+def recorded_trial(path, method, index, payload, draw=None):
+    """(states, commands, reason, true states) in `path` if it is a complete trial with a verdict.
 
-    None if `path` is not a recording of trial `index` of `method` at `payload` [kg] with the
-    outcome pass or fail (e.g. a trial recorded as interfered, or one whose writer failed).
+    None if `path` is not a recording of trial `index` of `method` (robust draw `draw`) at
+    `payload` [kg] with the outcome pass or fail (e.g. a trial recorded as interfered, or one
+    whose writer failed).
     """
     metadata = Path(path) / 'metadata.yaml'
     if not metadata.is_file():
@@ -170,11 +179,65 @@ def recorded_trial(path, method, index, payload):
     custom = info.get('custom_data') or {}
     if (custom.get('outcome') not in OUTCOMES or ERROR_KEY in custom
             or custom.get('method') != method or custom.get('trial_index') != str(index)
-            or custom.get('payload_kg') != repr(payload)):
+            or custom.get('payload_kg') != repr(payload)
+            or custom.get('draw', '') != ('' if draw is None else str(draw))):
         return None
-    messages = {STATE_TOPIC: [], COMMAND_TOPIC: []}
+    messages = {STATE_TOPIC: [], COMMAND_TOPIC: [], TRUE_STATE_TOPIC: []}
     with Reader(path) as reader:
         wanted = [c for c in reader.connections if c.topic in messages]
         for connection, _, raw in reader.messages(connections=wanted):
             messages[connection.topic].append(raw)
-    return messages[STATE_TOPIC], messages[COMMAND_TOPIC], custom.get('reason', '')
+    return (messages[STATE_TOPIC], messages[COMMAND_TOPIC], custom.get('reason', ''),
+            messages[TRUE_STATE_TOPIC])
+
+
+class TrialKey(NamedTuple):
+    """Which trial of a study: trial `index` of `method`'s search (of robust draw `draw`)."""
+
+    method: str
+    index: int
+    payload: float  # [kg]
+    draw: int = None
+
+
+class RecordedTrials:
+    """A study folder's recordings as fjr_dlcc.study's `trials` keeper.
+
+    `load` gives back the Trial of a complete recording (rebuilt by `evaluate_recorded`) and
+    notes which trial is asked for next (`current`); a folder there that holds no verdict (an
+    interfered trial, a failed write) is removed, after `on_stale(path)`. `save` has
+    `record(record, path)` write a new trial's recording.
+    """
+
+    def __init__(self, folder, record, on_stale=None):
+        self.folder = Path(folder)
+        self.current = None
+        self.reused = 0
+        self._record = record
+        self._on_stale = on_stale
+
+    def path(self, key):
+        """Where the recording of trial `key` goes."""
+        return self.folder / trial_folder_name(key.method, key.index, key.payload, key.draw)
+
+    def load(self, setup, method, index, payload, draw=None):
+        """(Trial, path) of this trial's complete recording, or (None, '')."""
+        self.current = TrialKey(method, index, payload, draw)
+        path = self.path(self.current)
+        if not path.exists():
+            return None, ''
+        found = recorded_trial(path, method, index, payload, draw)
+        if found is None:
+            if self._on_stale is not None:
+                self._on_stale(path)
+            shutil.rmtree(path)
+            return None, ''
+        self.reused += 1
+        return evaluate_recorded(setup, *found), str(path)
+
+    def save(self, record):
+        """Write the recording of the trial just run; returns its path."""
+        path = self.path(TrialKey(record.trial.method, record.index, record.payload,
+                                  record.draw))
+        self._record(record, path)
+        return str(path)

@@ -1,9 +1,11 @@
 """The plant node (`ros2 run fjr plant`) and the ROS parameter plumbing the fjr nodes share.
 
 Publishes `/joint_states` (sensor_msgs/JointState: joint1, joint2, joint1_rotor, joint2_rotor;
-link effort = spring torque, rotor effort = applied motor torque), `/clock` (sim time, every
-`clock_steps` control periods and at a trial's last state) and, when a trial ends,
-`/diagnostics`; takes `[tau1, tau2]` [N·m] from `/effort_controller/commands`.
+link effort = spring torque, rotor effort = applied motor torque) as the sensors give it
+(`sensing.*`: delayed, noisy, quantized), the true state on `/fjr/true_joint_states`, `/clock`
+(sim time, every `clock_steps` control periods and at a trial's last state) and, when a trial
+ends, `/diagnostics`; takes `[tau1, tau2]` [N·m] from `/effort_controller/commands`. The arm it
+simulates is `robot.*` with `plant_error.*` applied (fjr_sim.truth).
 
 Lockstep (default): `~/start` publishes the state at t = 0; each valid command answering the last
 state is held, clipped to the motor band, over one control period and the next state published,
@@ -61,9 +63,10 @@ from fjr_sim.params import (
 from fjr_sim.path import DesiredPath, PathError
 from fjr_sim.plant import Plant, divergence_reason
 from fjr_sim.state import JOINT_NAMES, State
+from fjr_sim.topics import COMMAND_TOPIC, STATE_TOPIC, TRUE_STATE_TOPIC
+from fjr_sim.truth import true_robot
 
 DISCOVERY_RANGE = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
-COMMAND_TOPIC = '/effort_controller/commands'
 # /clock every 10 control periods (100 Hz of sim time at 1 kHz), as simulators throttle it
 # (gazebo_ros: 10 Hz): a use_sim_time node's executor then wakes for a tenth of the steps.
 CLOCK_STEPS_DEFAULT = 10
@@ -360,7 +363,7 @@ def run(node_class, args=None):
 class PlantNode(Node):
     """The simulated arm over ROS: state out, effort commands in, sim time owned here."""
 
-    SECTIONS = ('robot', 'motor', 'path', 'controller', 'plant')
+    SECTIONS = ('robot', 'motor', 'path', 'controller', 'plant', 'plant_error', 'sensing')
 
     def __init__(self):
         super().__init__('plant')
@@ -396,7 +399,8 @@ class PlantNode(Node):
                         'publisher is counted and named in /diagnostics; empty: accept any'))
         accept_integers_for_doubles(self)
         self.add_on_set_parameters_callback(refusing_invalid(self._settings))
-        self._state_pub = self.create_publisher(JointState, '/joint_states', RELIABLE)
+        self._state_pub = self.create_publisher(JointState, STATE_TOPIC, RELIABLE)
+        self._true_pub = self.create_publisher(JointState, TRUE_STATE_TOPIC, RELIABLE)
         self._clock_pub = self.create_publisher(ClockMsg, '/clock', RELIABLE)
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE)
         self._loop = SubscriptionLoop(self)
@@ -412,6 +416,7 @@ class PlantNode(Node):
         self._running = False
         self._rejected = 0
         self._message = JointState(name=list(JOINT_NAMES))
+        self._true_message = JointState(name=list(JOINT_NAMES))
         self._reset()
         self._loop.start()
         self.get_logger().info(
@@ -464,8 +469,9 @@ class PlantNode(Node):
         self._clock_published_at = None  # step of the last /clock sent
         self._period_ns = sections['controller'].period_ns
         self._steps_total = sample_count(sections['path'].duration, self._period_ns)
-        self._plant = Plant(sections['robot'], sections['motor'], sections['plant'], payload,
-                            self._period_ns, x0)
+        self._plant = Plant(true_robot(sections['robot'], sections['plant_error']),
+                            sections['motor'], sections['plant'], payload, self._period_ns, x0,
+                            sections['sensing'])
         self._applied = (0.0, 0.0)
         self._rejected = 0
 
@@ -583,15 +589,22 @@ class PlantNode(Node):
                              f'{self._timeout:g} s', DiagnosticStatus.ERROR)
 
     def _publish_state(self):
+        """The measured state on /joint_states, then the true one, then /clock when it is due.
+
+        Both carry the true efforts (spring torque, applied torque): torque is not sensed.
+        """
         s = self._plant.state
         stamp = stamp_of(self._plant.steps * self._period_ns)
-        m = self._message
-        m.header.stamp = stamp
-        m.position = [s.q1, s.q2, s.th1, s.th2]
-        m.velocity = [s.dq1, s.dq2, s.dth1, s.dth2]
         K = self._plant.model.K
-        m.effort = [K * (s.th1 - s.q1), K * (s.th2 - s.q2), *self._applied]
-        self._state_pub.publish(m)  # first: the controller answers it while /clock goes out
+        effort = [K * (s.th1 - s.q1), K * (s.th2 - s.q2), *self._applied]
+        seen = self._plant.measurement()
+        for message, x in ((self._message, seen), (self._true_message, s)):
+            message.header.stamp = stamp
+            message.position = [x[0], x[1], x[2], x[3]]
+            message.velocity = [x[4], x[5], x[6], x[7]]
+            message.effort = effort
+        self._state_pub.publish(self._message)  # first: the controller answers it at once
+        self._true_pub.publish(self._true_message)
         steps = self._plant.steps
         if steps % self._clock_steps == 0 or steps == self._steps_total:
             self._publish_clock()

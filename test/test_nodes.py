@@ -115,7 +115,7 @@ def test_lockstep_trial_over_ros_equals_the_pure_loop(ros_nodes, ros_probe, pape
     assert status.level == DiagnosticStatus.OK and status.message == 'trial finished'
     assert values['steps'] == str(setup.steps) and values['rejected_commands'] == '0'
 
-    sim_states, sim_commands, reason = simulate(setup)
+    sim_states, sim_commands, reason, _ = simulate(setup)
     assert reason == '' and len(sim_states) == n
     assert len(states) == n and len(commands) == n
     assert all(list(m.name) == list(JOINT_NAMES) for m in states)
@@ -155,7 +155,7 @@ def test_a_trial_that_starts_past_the_runaway_limits_ends_at_once(ros_nodes, ros
     assert probe.spin_until(lambda: plant_end(diagnostics, run_id_of(message)) is not None, 30)
     probe.spin_for(0.5)
     status, values = plant_end(diagnostics, run_id_of(message))
-    sim_states, _, reason = simulate(setup)
+    sim_states, _, reason, _ = simulate(setup)
     assert status.level == DiagnosticStatus.ERROR and status.message == reason
     assert values['steps'] == str(len(sim_states) - 1)
     assert states_of(states) == list(sim_states)

@@ -20,8 +20,6 @@ from fjr_dlcc.recorder import (
     partial_directory,
 )
 from fjr_dlcc.resume import (
-    COMMAND_TOPIC,
-    STATE_TOPIC,
     STUDY_FILE,
     StudyFolderError,
     check_study_folder,
@@ -31,7 +29,9 @@ from fjr_dlcc.resume import (
     study_document,
     trial_folder_name,
 )
+from fjr_sim.params import PlantError, Sensing
 from fjr_sim.state import JOINT_NAMES
+from fjr_sim.topics import COMMAND_TOPIC, STATE_TOPIC, TRUE_STATE_TOPIC
 
 TAG = '/controller#0123abcd'
 
@@ -45,17 +45,19 @@ def short_config(paper_config):
 
 def write_trial(path, setup, index, outcome='pass', extra=None):
     """The pure loop's trial recorded in `path` as the supervisor does (states, commands)."""
-    states, commands, reason = simulate(setup)
+    states, commands, reason, measured = simulate(setup)
     custom = {'method': setup.config.controller.method, 'trial_index': str(index),
               'payload_kg': repr(setup.payload), 'outcome': outcome, 'reason': reason,
               **(extra or {})}
     period = setup.period_ns
     with BagWriter(path, custom) as bag:
         bag.add_topic(STATE_TOPIC, 'sensor_msgs/msg/JointState')
+        bag.add_topic(TRUE_STATE_TOPIC, 'sensor_msgs/msg/JointState')
         bag.add_topic(COMMAND_TOPIC, 'std_msgs/msg/Float64MultiArray')
-        for k, x in enumerate(states):
-            bag.write(STATE_TOPIC, encode_joint_state(
-                k * period, JOINT_NAMES, x[:4], x[4:], (0.0,) * 4), k * period)
+        for topic, xs in ((STATE_TOPIC, measured), (TRUE_STATE_TOPIC, states)):
+            for k, x in enumerate(xs):
+                bag.write(topic, encode_joint_state(
+                    k * period, JOINT_NAMES, x[:4], x[4:], (0.0,) * 4), k * period)
         for k, tau in enumerate(commands[:len(states) - 1 if reason else len(states)]):
             bag.write(COMMAND_TOPIC, encode_float64_multi_array(tau, [(TAG, 2, 2)]), k * period)
     return path
@@ -88,6 +90,28 @@ def test_a_recorded_trial_comes_back_as_the_same_trial(tmp_path, short_config, p
     reference = run_trial(config, payload)
     assert trials_equal(rebuilt, reference)
     assert bool(reference.reason) == (payload > 1)
+
+
+def test_a_noisy_trial_of_a_draw_comes_back_with_what_the_controller_saw(tmp_path,
+                                                                         short_config):
+    """A draw's trial (model error, noise, delay): true and measured states both come back.
+
+    Reference run_trial of the same config; the recording of another draw is not this one.
+    """
+    config = replace(short_config, plant_error=PlantError(K=0.05, Jr=-0.03),
+                     sensing=Sensing(delay_steps=1, position_noise=1e-6, velocity_noise=1e-5,
+                                     seed=8))
+    setup = setup_trial(config, 0.5)
+    path = write_trial(tmp_path / trial_folder_name('link_fl', 1, 0.5, draw=3), setup, 1,
+                       extra={'draw': '3'})
+    assert path.name == 'link_fl_d0003_001_0.500000kg'
+    assert recorded_trial(path, 'link_fl', 1, 0.5) is None
+    assert recorded_trial(path, 'link_fl', 1, 0.5, draw=4) is None
+    rebuilt = evaluate_recorded(setup, *recorded_trial(path, 'link_fl', 1, 0.5, draw=3))
+    reference = run_trial(config, 0.5)
+    assert trials_equal(rebuilt, reference)
+    assert np.array_equal(rebuilt.measured, reference.measured)
+    assert not np.array_equal(rebuilt.measured, rebuilt.state)
 
 
 def test_a_recording_without_a_verdict_or_of_another_trial_is_not_reused(tmp_path,

@@ -1,0 +1,7 @@
+"""The topic names of fjr's ROS contract (README, "Topics, services, parameters"); no rclpy."""
+
+STATE_TOPIC = '/joint_states'  # what the sensors give the controller (sensing applied)
+TRUE_STATE_TOPIC = '/fjr/true_joint_states'  # the simulated arm's true state (no sensing)
+COMMAND_TOPIC = '/effort_controller/commands'
+CLOCK_TOPIC = '/clock'
+DIAGNOSTICS_TOPIC = '/diagnostics'
