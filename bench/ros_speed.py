@@ -44,7 +44,7 @@ sys.path.insert(0, str(REPO))
 
 import yaml  # noqa: E402
 
-from fjr_controller.trial import run_trial  # noqa: E402
+from fjr_controller.trial import run_trial, setup_trial  # noqa: E402
 from fjr_dlcc.constraints import evaluate  # noqa: E402
 from fjr_dlcc.launch_study import start, stop  # noqa: E402  (no rclpy at import)
 from fjr_dlcc.study import TrialRecord, method_config, run_and_report  # noqa: E402
@@ -144,9 +144,16 @@ def lockstep(top, env, config_path, methods, payload, repeat):
         t0 = time.perf_counter()
         node.wait_for_nodes()
         print(f'  nodes matched after {time.perf_counter() - t0:.2f} s', flush=True)
+        recordings = node.recordings(top / 'bags_lockstep')
+
+        def ros_trial_at(cfg, index):
+            """Run trial `index` of cfg's method over ROS (the keeper names it first)."""
+            recordings.load(setup_trial(cfg, payload), cfg.controller.method, index, payload)
+            return node.run_trial(cfg, payload)
+
         for m in methods:  # warm-up: path cache in every process, first-call costs
             cfg = method_config(config, m)
-            node.run_trial(cfg, payload)
+            ros_trial_at(cfg, 1000)
             run_trial(cfg, payload)
         every_step = f'{methods[0]}, clock_steps 1'  # beside the default /clock rate
         runs = {m: [] for m in [*methods, every_step]}
@@ -156,17 +163,17 @@ def lockstep(top, env, config_path, methods, payload, repeat):
                 node.set_plant_clock_steps(1 if m == every_step else CLOCK_STEPS_DEFAULT)
                 pids = [p.pid for p in processes] + [os.getpid()]
                 cpu = [cpu_seconds(pid) for pid in pids]
+                index = i + (repeat if m == every_step else 0)  # distinct recording names
                 start_time = time.perf_counter()
-                trial = node.run_trial(cfg, payload)
+                trial = ros_trial_at(cfg, index)
                 ros_trial = time.perf_counter() - start_time
                 cpu = [cpu_seconds(pid) - c for pid, c in zip(pids, cpu)]
                 steps = len(trial.t) - 1
                 rate = steps / (node.last_state - node.first_state)
                 verdict = evaluate(trial, config.study.r_p)
-                index = i + (repeat if m == every_step else 0)  # distinct recording names
                 record = TrialRecord(index, payload, 'search', trial, verdict)
                 start_time = time.perf_counter()
-                node.record(record)
+                recordings.save(record)
                 recording = time.perf_counter() - start_time
                 start_time = time.perf_counter()
                 run_trial(cfg, payload)

@@ -603,6 +603,14 @@ class SupervisorNode(Node):
 
     # Recording -----------------------------------------------------------------------------
 
+    def recordings(self, folder):
+        """The trials keeper of the recordings in `folder` (fjr_dlcc.resume.RecordedTrials).
+
+        run_trial runs the trial its `load` was last asked for; its `save` records it.
+        """
+        self._trials = RecordedTrials(folder, self.record, self._stale)
+        return self._trials
+
     def _stale(self, path):
         self.get_logger().warning(f'{path} is not a complete trial with a verdict (an '
                                   'interfered trial?): it is run again and replaced')
@@ -683,8 +691,8 @@ class SupervisorNode(Node):
         self.activity = 'while waiting for the plant and controller'
         self.wait_for_nodes()
         self.get_logger().info(f'study {config.study.name}: {", ".join(config.study.methods)}')
-        self._trials = RecordedTrials(self._folder, self.record, self._stale)
-        summary = run_and_report(config, out, runner=self.run_trial, trials=self._trials,
+        summary = run_and_report(config, out, runner=self.run_trial,
+                                 trials=self.recordings(self._folder),
                                  show_progress=self.get_parameter('progress').value,
                                  fresh=self.get_parameter('fresh').value)
         print_table(summary)

@@ -302,8 +302,9 @@ def test_a_foreign_command_publisher_mid_study_ends_it_as_interfered(study, faul
                                                                      pytestconfig, monkeypatch):
     """[0, 0] at 100 Hz from another node: never integrated, the study ends naming the node.
 
-    Depending on when DDS matches the new publisher, its commands reach a trial (recorded as
-    interfered, without a verdict) or the check before the next trial sees it in the graph.
+    Depending on when DDS matches the new publisher, its commands reach a trial, or the check
+    at a trial's end sees it in the graph (that trial is recorded as interfered, without a
+    verdict), or the check before the next trial does.
     """
     from std_msgs.msg import Float64MultiArray
 
@@ -321,9 +322,11 @@ def test_a_foreign_command_publisher_mid_study_ends_it_as_interfered(study, faul
     assert code == 1, study.output()[-3000:]
     assert seconds < EXIT_S
     interfered = check_interference(study, COMMANDS, pytestconfig)
-    if interfered:
-        assert int(interfered['foreign_commands']) > 0
-        assert 'not from the controller reached the plant' in interfered['interference']
+    if interfered:  # its commands reached the plant, or it was in the graph as the trial ended
+        reached = (int(interfered['foreign_commands']) > 0
+                   and 'not from the controller reached the plant' in interfered['interference'])
+        seen = f'{COMMANDS} is also published by /intruder' in interfered['interference']
+        assert reached or seen, interfered
 
 
 def check_interference(study, topic, pytestconfig):

@@ -2,7 +2,8 @@
 
 `python -m fjr_dlcc.launch_study` runs once per configuration (module fixture `study_runs`) with
 the colcon-built workspace: a reduced study (two methods, coarse search: a fast check), a study
-whose every trial diverges (the early-end path of the lockstep), then
+whose every trial diverges (the early-end path of the lockstep), a short robust study (the model
+without the payload, plant error, noise, quantization and delay, two drawn plants), then
 the full default study of config/paper.yaml. The same study runs in this process
 (fjr_dlcc.study.run_and_report) as the reference. Exact equality is expected throughout: both
 sides call the same functions at the same integer-nanosecond sample times.
@@ -37,15 +38,18 @@ from rosbags.typesys import Stores, get_typestore
 import yaml
 
 from fjr_controller.trial import run_trial
-from fjr_dlcc.study import method_config, run_and_report
+from fjr_dlcc.study import method_config, run_and_report, trial_entry
 from fjr_sim.params import load_config
 from fjr_sim.plant import Plant
 from fjr_sim.state import STATE_NAMES, joint_indices
+from fjr_sim.topics import TRUE_STATE_TOPIC
+from fjr_sim.truth import draw_config, true_robot
 
 LAUNCH_TIMEOUT_S = 900
 COMMANDS = '/effort_controller/commands'
 TOPIC_TYPES = {
     '/joint_states': 'sensor_msgs/msg/JointState',
+    TRUE_STATE_TOPIC: 'sensor_msgs/msg/JointState',
     COMMANDS: 'std_msgs/msg/Float64MultiArray',
     '/clock': 'rosgraph_msgs/msg/Clock',
     '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
@@ -59,6 +63,16 @@ STUDY_CHANGES = {
     'diverging': {'plant': {'runaway_speed': 0.05},
                   'study': {'payload_step': 0.5, 'tolerance': 0.25, 'probe_steps': 1,
                             'max_payload': 1.0}},
+    # Truth against model over ROS: noise, quantization and delay applied by the plant node,
+    # K and Jr drawn per draw (2 draws), the model without the payload; a 2 s path, one method.
+    'robust': {'path': {'duration': 2.0},
+               'controller': {'model_knows_payload': False, 'model_payload': 0.0},
+               'plant_error': {'m2': 0.05},
+               'sensing': {'delay_steps': 1, 'position_noise': 2e-6, 'velocity_noise': 2e-5,
+                           'encoder_resolution': 5.99e-6, 'seed': 3},
+               'robust': {'draws': 2, 'seed': 4, 'K': 0.1, 'Jr': 0.1},
+               'study': {'name': 'robust', 'methods': ['link_fl'], 'payload_step': 0.5,
+                         'tolerance': 0.1, 'probe_steps': 0}},
     'paper': {},
 }
 STUDIES = tuple(STUDY_CHANGES)
@@ -82,7 +96,7 @@ class StudyRuns:
     group_left: bool  # whether any process of the launcher's process group remained
     ros_summary: dict
     summary: dict  # the in-process study's summary
-    records: dict = field(default_factory=dict)  # (method, index) -> in-process TrialRecord
+    records: dict = field(default_factory=dict)  # (method, draw, index) -> in-process record
 
     @property
     def trials(self):
@@ -95,7 +109,7 @@ def write_config(path, changes):
     """config/paper.yaml with `changes` (section -> fields) applied, written to `path`."""
     document = yaml.safe_load(PAPER_YAML.read_text())
     for section, values in changes.items():
-        document['/**']['ros__parameters'][section].update(values)
+        document['/**']['ros__parameters'].setdefault(section, {}).update(values)
     path.write_text(yaml.safe_dump(document, sort_keys=False))
     return path
 
@@ -126,7 +140,7 @@ def study_runs(request, ros_workspace, ros_domain_id, tmp_path_factory, pytestco
         records = {}
 
         def keep(record):
-            records[(record.trial.method, record.index)] = record
+            records[(record.trial.method, record.draw, record.index)] = record
 
         summary = run_and_report(config, root / 'in_process', on_trial=keep,
                                  show_progress=False)
@@ -165,7 +179,8 @@ class Recorded:
     counts: dict  # topic -> message count (the reader's connections)
     state_times: list  # log times of /joint_states [ns]
     state_stamps: list  # header stamps of /joint_states [ns]
-    states: np.ndarray  # (n, 8), fjr_sim.state layout
+    states: np.ndarray  # (n, 8) true states (/fjr/true_joint_states), fjr_sim.state layout
+    measured: np.ndarray  # (n, 8) what the controller saw (/joint_states)
     commands: np.ndarray  # (m, 2)
 
 
@@ -181,30 +196,57 @@ def state_of(msg):
 def read_with_rosbags(path):
     """The Recorded of rosbag2 folder `path`, via rosbags.rosbag2.Reader."""
     info = yaml.safe_load((path / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
-    states, times, stamps, commands = [], [], [], []
+    states, measured, times, stamps, commands = [], [], [], [], []
     with Reader(path) as reader:
         connections = {c.topic: c for c in reader.connections}
         topics = {t: c.msgtype for t, c in connections.items()}
         counts = {t: c.msgcount for t, c in connections.items()}
-        wanted = [connections['/joint_states'], connections[COMMANDS]]
+        wanted = [connections['/joint_states'], connections[TRUE_STATE_TOPIC],
+                  connections[COMMANDS]]
         for connection, log_ns, raw in reader.messages(connections=wanted):
             msg = _STORE.deserialize_cdr(raw, connection.msgtype)
             if connection.topic == COMMANDS:
                 commands.append(msg.data.tolist())
-                continue
-            states.append(state_of(msg))
-            times.append(log_ns)
-            stamps.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+            elif connection.topic == TRUE_STATE_TOPIC:
+                states.append(state_of(msg))
+            else:
+                measured.append(state_of(msg))
+                times.append(log_ns)
+                stamps.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+    shape = (-1, len(STATE_NAMES))
     return Recorded(path, info, dict(info.get('custom_data') or {}), topics, counts, times,
-                    stamps, np.array(states, dtype=float).reshape(-1, len(STATE_NAMES)),
+                    stamps, np.array(states, dtype=float).reshape(shape),
+                    np.array(measured, dtype=float).reshape(shape),
                     np.array(commands, dtype=float).reshape(-1, 2))
+
+
+def key_of(custom):
+    """(method, draw, index) of a recording's custom_data (draw None outside robust draws)."""
+    return (custom['method'], int(custom['draw']) if custom['draw'] else None,
+            int(custom['trial_index']))
 
 
 @pytest.fixture(scope='module')
 def recordings(study_runs):
-    """(method, index) -> Recorded, for every trial of the ROS study."""
-    return {(method, entry['index']): read_with_rosbags(Path(entry['recording']))
-            for method, entry in study_runs.trials}
+    """(method, draw, index) -> Recorded, for every trial recorded in the study's bags folder.
+
+    The nominal ones are also those summary.json names.
+    """
+    folder = study_runs.bags / study_runs.config.study.name
+    found = {}
+    for path in sorted(p for p in folder.iterdir() if p.is_dir()):
+        recorded = read_with_rosbags(path)
+        found[key_of(recorded.custom)] = recorded
+    named = {(method, None, e['index']): Path(e['recording']) for method, e in study_runs.trials}
+    assert {k: r.path for k, r in found.items() if k[1] is None} == named
+    return found
+
+
+def summary_entry(runs, key):
+    """The summary.json entry of a nominal trial, None for a robust draw's."""
+    method, draw, index = key
+    return None if draw is not None else runs.ros_summary['controllers'][method]['search'][
+        'trials'][index]
 
 
 def without_recordings(controllers):
@@ -277,10 +319,14 @@ def test_dlcc_and_trial_lists_equal_the_in_process_study(study_runs, request):
 
 
 def test_recorded_states_equal_the_in_process_trials(study_runs, recordings):
-    """Each bag's /joint_states are the in-process trial's states, sample for sample."""
+    """Each bag's true and measured states are the in-process trial's, sample for sample."""
     assert recordings.keys() == study_runs.records.keys()
     for key, recorded in recordings.items():
-        assert np.array_equal(recorded.states, study_runs.records[key].trial.state), key
+        trial = study_runs.records[key].trial
+        assert np.array_equal(recorded.states, trial.state), key
+        assert np.array_equal(recorded.measured, trial.measured), key
+        if not study_runs.config.sensing.exact:
+            assert not np.array_equal(recorded.measured, recorded.states), key
 
 
 def test_recorded_commands_equal_the_in_process_trials(study_runs, recordings, request,
@@ -311,16 +357,16 @@ def test_recordings_open_with_rosbags_and_mcap(study_runs, recordings):
     """rosbag2 layout, profile ros2, ros2msg schemas, cdr; one state per control step."""
     decoder = DecoderFactory()
     complete = 0
-    for (method, index), recorded in recordings.items():
+    for key, recorded in recordings.items():
         info = recorded.info
-        entry = study_runs.ros_summary['controllers'][method]['search']['trials'][index]
+        trial = study_runs.records[key].trial
         period, steps = int(recorded.custom['period_ns']), int(recorded.custom['steps'])
-        n = entry['samples']
+        n = len(trial.t)
         assert info['storage_identifier'] == 'mcap'
         assert recorded.topics.items() >= TOPIC_TYPES.items()
         assert recorded.counts['/joint_states'] == n == len(recorded.states)
         assert recorded.state_times == recorded.state_stamps == [k * period for k in range(n)]
-        if entry['reason'] == '':
+        if trial.reason == '':
             assert n == steps + 1
             complete += 1
         (mcap_name,) = info['relative_file_paths']
@@ -337,8 +383,8 @@ def test_recordings_open_with_rosbags_and_mcap(study_runs, recordings):
             assert {c.topic: counts[i] for i, c in summary.channels.items()} == recorded.counts
             decoded = [state_of(m) for _, _, _, m in
                        reader.iter_decoded_messages(topics=['/joint_states'])]
-        assert np.array_equal(np.array(decoded), recorded.states), (method, index)
-    assert complete == sum(1 for _, e in study_runs.trials if e['reason'] == '')
+        assert np.array_equal(np.array(decoded), recorded.measured), key
+    assert complete == sum(1 for r in study_runs.records.values() if r.trial.reason == '')
 
 
 def test_replaying_recorded_commands_reproduces_the_recorded_states(study_runs, recordings,
@@ -349,8 +395,8 @@ def test_replaying_recorded_commands_reproduces_the_recorded_states(study_runs, 
         config = config_of(recorded, tmp_path)
         x0 = json.loads(custom['initial_state'])
         assert x0 == recorded.states[0].tolist(), key
-        plant = Plant(config.robot, config.motor, config.plant, float(custom['payload_kg']),
-                      int(custom['period_ns']), x0)
+        plant = Plant(true_robot(config.robot, config.plant_error), config.motor, config.plant,
+                      float(custom['payload_kg']), int(custom['period_ns']), x0)
         replayed = [plant.state]
         for tau in recorded.commands[:len(recorded.states) - 1]:
             plant.step(float(tau[0]), float(tau[1]))  # the plant clips to the motor band
@@ -360,9 +406,10 @@ def test_replaying_recorded_commands_reproduces_the_recorded_states(study_runs, 
 
 def test_recording_metadata_alone_reruns_the_trial(study_runs, recordings, tmp_path):
     """custom_data: full parameters YAML, payload, method, gains, initial state, verdict."""
-    for (method, index), recorded in recordings.items():
+    for key, recorded in recordings.items():
+        method, draw, index = key
         custom = recorded.custom
-        entry = study_runs.ros_summary['controllers'][method]['search']['trials'][index]
+        entry = summary_entry(study_runs, key) or trial_entry(study_runs.records[key])
         assert custom['method'] == method and int(custom['trial_index']) == index
         assert custom['study'] == study_runs.config.study.name
         config = method_config(config_of(recorded, tmp_path), custom['method'])
@@ -370,7 +417,15 @@ def test_recording_metadata_alone_reruns_the_trial(study_runs, recordings, tmp_p
         payload = float(custom['payload_kg'])
         assert payload == entry['payload_kg']
         rerun = run_trial(config, payload)
-        assert np.array_equal(rerun.state, recorded.states), (method, index)
+        assert np.array_equal(rerun.state, recorded.states), key
+        assert np.array_equal(rerun.measured, recorded.measured), key
+        if draw is not None:  # the draw's truth: its plant errors and noise seed
+            drawn = draw_config(study_runs.config, draw)
+            assert (config.plant_error, config.sensing) == (drawn.plant_error, drawn.sensing)
+            assert json.loads(custom['plant_error']) == {
+                n: getattr(drawn.plant_error, n) for n in json.loads(custom['plant_error'])}
+            assert custom['sensing_seed'] == str(drawn.sensing.seed)
+            assert custom['robust_seed'] == str(study_runs.config.robust.seed)
         assert json.loads(custom['gains']) == list(rerun.gains)
         assert json.loads(custom['initial_state']) == rerun.state[0].tolist()
         assert custom['passed'] == str(entry['passed']).lower()
