@@ -493,7 +493,7 @@ class SupervisorNode(Node):
             steps = int(values.get('steps', len(capture.states) - 1))
             finished = status is not None and status.level == StatusMsg.OK
             self._wait_for_messages(capture, steps + 1, steps + 1 if finished else steps,
-                                    steps * setup.period_ns)
+                                    steps * setup.period_ns, not config.sensing.exact)
         finally:
             self._capture = None
         commands, tags = [], []
@@ -504,7 +504,8 @@ class SupervisorNode(Node):
             else:
                 tags.append(command_tag)
         states = capture.states[:steps + 1]
-        true_states = capture.true_states[:steps + 1]
+        # Exact sensing: the plant publishes no second copy; /joint_states is the truth.
+        true_states = states if config.sensing.exact else capture.true_states[:steps + 1]
         # A trial that ended early has no command at its last state (as in the pure loop), even
         # if the controller's answer to it arrived: the plant never applied it.
         answered = len(states) if finished else max(len(states) - 1, 0)
@@ -586,18 +587,23 @@ class SupervisorNode(Node):
                 capture.done.wait(5.0)
                 return
 
-    def _wait_for_messages(self, capture, states, commands, end_ns, timeout=5.0):
-        """Until `states` states, `commands` commands and the /clock of `end_ns` have arrived."""
+    def _wait_for_messages(self, capture, states, commands, end_ns, true_states, timeout=5.0):
+        """Until the states, true states, commands and /clock of the trial's end have arrived.
+
+        `states` states (and as many true ones if `true_states`), `commands` commands, and the
+        /clock of `end_ns`.
+        """
         deadline = time.monotonic() + timeout
+        true_wanted = states if true_states else 0
         while time.monotonic() < deadline:
-            if (len(capture.states) >= states and len(capture.true_states) >= states
+            if (len(capture.states) >= states and len(capture.true_states) >= true_wanted
                     and len(capture.commands) >= commands and capture.clock
                     and decode_clock(capture.clock[-1]) == end_ns):
                 return
             time.sleep(0.001)
         raise TrialError(
             f'the recording is incomplete: {len(capture.states)}/{states} states, '
-            f'{len(capture.true_states)}/{states} true states, '
+            f'{len(capture.true_states)}/{true_wanted} true states, '
             f'{len(capture.commands)}/{commands} commands and the /clock at the end '
             f'({end_ns} ns) arrived')
 

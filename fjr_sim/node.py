@@ -2,7 +2,8 @@
 
 Publishes `/joint_states` (sensor_msgs/JointState: joint1, joint2, joint1_rotor, joint2_rotor;
 link effort = spring torque, rotor effort = applied motor torque) as the sensors give it
-(`sensing.*`: delayed, noisy, quantized), the true state on `/fjr/true_joint_states`, `/clock`
+(`sensing.*`: delayed, noisy, quantized), the true state on `/fjr/true_joint_states` (unless the
+sensing is exact: then /joint_states is the true state), `/clock`
 (sim time, every `clock_steps` control periods and at a trial's last state) and, when a trial
 ends, `/diagnostics`; takes `[tau1, tau2]` [N·m] from `/effort_controller/commands`. The arm it
 simulates is `robot.*` with `plant_error.*` applied (fjr_sim.truth).
@@ -472,6 +473,8 @@ class PlantNode(Node):
         self._plant = Plant(true_robot(sections['robot'], sections['plant_error']),
                             sections['motor'], sections['plant'], payload, self._period_ns, x0,
                             sections['sensing'])
+        # Exact sensing: /joint_states is the true state; a second copy would cost each step.
+        self._true_pub_on = not sections['sensing'].exact
         self._applied = (0.0, 0.0)
         self._rejected = 0
 
@@ -589,7 +592,7 @@ class PlantNode(Node):
                              f'{self._timeout:g} s', DiagnosticStatus.ERROR)
 
     def _publish_state(self):
-        """The measured state on /joint_states, then the true one, then /clock when it is due.
+        """The measured state on /joint_states, the true one (unless the same), /clock if due.
 
         Both carry the true efforts (spring torque, applied torque): torque is not sensed.
         """
@@ -597,17 +600,22 @@ class PlantNode(Node):
         stamp = stamp_of(self._plant.steps * self._period_ns)
         K = self._plant.model.K
         effort = [K * (s.th1 - s.q1), K * (s.th2 - s.q2), *self._applied]
-        seen = self._plant.measurement()
-        for message, x in ((self._message, seen), (self._true_message, s)):
-            message.header.stamp = stamp
-            message.position = [x[0], x[1], x[2], x[3]]
-            message.velocity = [x[4], x[5], x[6], x[7]]
-            message.effort = effort
-        self._state_pub.publish(self._message)  # first: the controller answers it at once
-        self._true_pub.publish(self._true_message)
+        self._state_pub.publish(  # first: the controller answers it at once
+            self._filled(self._message, stamp, self._plant.measurement(), effort))
+        if self._true_pub_on:
+            self._true_pub.publish(self._filled(self._true_message, stamp, s, effort))
         steps = self._plant.steps
         if steps % self._clock_steps == 0 or steps == self._steps_total:
             self._publish_clock()
+
+    @staticmethod
+    def _filled(message, stamp, x, effort):
+        """`message` (a JointState) holding state `x` and `effort` at `stamp`."""
+        message.header.stamp = stamp
+        message.position = [x[0], x[1], x[2], x[3]]
+        message.velocity = [x[4], x[5], x[6], x[7]]
+        message.effort = effort
+        return message
 
     def _publish_clock(self):
         self._clock_pub.publish(ClockMsg(clock=stamp_of(self._plant.steps * self._period_ns)))
