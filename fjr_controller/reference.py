@@ -8,6 +8,8 @@ torque is Jr·θ̈_d + s.
 import functools
 from typing import NamedTuple
 
+import numpy as np
+
 from fjr_sim.clock import sample_count, sample_time
 from fjr_sim.dynamics import ArmModel
 
@@ -22,6 +24,8 @@ class CachedReference:
         for k in range(count + 1):
             t = sample_time(k, period_ns)
             self._cache[t] = path.reference(t)
+        self.times = np.array(list(self._cache))  # sample times [s]
+        self.tips = np.array([path.tip(t) for t in self.times])  # desired tip there [m]
 
     def __call__(self, t):
         """Joint reference at t [s]."""

@@ -181,7 +181,8 @@ def evaluate_samples(setup, states, commands, reason='', measured=None):
     seen = state if measured is None else np.asarray(measured, dtype=float).reshape(state.shape)
     tau_cmd = np.asarray(commands, dtype=float).reshape(-1, 2)
     n = len(state)
-    t = np.array([sample_time(k, setup.period_ns) for k in range(n)])
+    reference = setup.reference
+    t = reference.times[:n].copy()  # a trial's samples are the first n of its path's
     speed = state[:, [STATE_NAMES.index('dth1'), STATE_NAMES.index('dth2')]]
     lo, hi = torque_band(config.motor, speed)
     tau = np.minimum(np.maximum(tau_cmd, lo), hi)
@@ -194,8 +195,7 @@ def evaluate_samples(setup, states, commands, reason='', measured=None):
     q12 = q1 + state[:, STATE_NAMES.index('q2')]
     tip = np.column_stack((r.l1 * np.cos(q1) + r.l2 * np.cos(q12),
                            r.l1 * np.sin(q1) + r.l2 * np.sin(q12)))
-    path = setup.reference.path
-    tip_d = np.array([path.tip(ti) for ti in t])
+    tip_d = reference.tips[:n].copy()
     tip_error = np.hypot(tip[:, 0] - tip_d[:, 0], tip[:, 1] - tip_d[:, 1])
     return Trial(config.controller.method, setup.payload, setup.model_payload, setup.gains, t,
                  state, seen, tau_cmd, tau, tip, tip_d, tip_error, joint_utilization, reason,

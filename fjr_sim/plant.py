@@ -52,6 +52,11 @@ class Plant:
     def runaway(self):
         """Why the state counts as diverged (non-finite or runaway), or '' if it does not."""
         s = self.state
+        a, w = self.spec.runaway_angle, self.spec.runaway_speed
+        q1, q2, th1, th2, dq1, dq2, dth1, dth2 = s
+        if (-a <= q1 <= a and -a <= q2 <= a and -a <= th1 <= a and -a <= th2 <= a
+                and -w <= dq1 <= w and -w <= dq2 <= w and -w <= dth1 <= w and -w <= dth2 <= w):
+            return ''  # the common case; NaN and ±inf fail these comparisons and go on below
         for name, value in zip(s._fields, s):
             if not math.isfinite(value):
                 return f'{name} is not finite ({value!r})'

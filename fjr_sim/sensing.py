@@ -34,18 +34,19 @@ class Sensor:
         self._recent = deque(maxlen=spec.delay_steps + 1)  # (k, m_k) of the last d + 1 samples
         self._first = None  # m_0
         self._next = 0  # the sample to be measured next
-        self._sigma = (spec.position_noise,) * ANGLES + (spec.velocity_noise,) * (
-            len(STATE_NAMES) - ANGLES)
+        self._sigma = np.array((spec.position_noise,) * ANGLES + (spec.velocity_noise,) * (
+            len(STATE_NAMES) - ANGLES))
 
-    def _normals(self, k):
+    def _noise(self, k):
+        """σ·n_k: the noise of sample k (each block drawn as standard normals, then scaled)."""
         block, row = divmod(k, BLOCK)
         while len(self._blocks) <= block:
-            self._blocks.append(self._rng.standard_normal((BLOCK, len(STATE_NAMES))).tolist())
+            normals = self._rng.standard_normal((BLOCK, len(STATE_NAMES)))
+            self._blocks.append((normals * self._sigma).tolist())
         return self._blocks[block][row]
 
     def _measure(self, k, x):
-        n = self._normals(k)
-        noisy = [xi + s * ni for xi, s, ni in zip(x, self._sigma, n)]
+        noisy = [xi + ni for xi, ni in zip(x, self._noise(k))]
         res = self.spec.encoder_resolution
         if res > 0.0:
             for i in range(ANGLES):
