@@ -18,6 +18,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 import itertools
 import json
+import logging
 import math
 from pathlib import Path
 
@@ -33,6 +34,8 @@ from fjr_dlcc.study import report_study, run_tasks, split_results, study_tasks
 from fjr_sim import files
 from fjr_sim.params import ConfigError
 from fjr_sim.truth import draw_config
+
+log = logging.getLogger(__name__)
 
 POLE_BOUNDS = (-40.0, -2.0)  # [1/s]
 GRID_POINTS = 8
@@ -200,11 +203,16 @@ def run_optimal_poles(config, bounds, out, executor=None, show_progress=True, fr
         raise ConfigError('--optimize-poles: study.methods has no feedback controller '
                           '(feedforward has no poles)')
     executor = executor or Serial()
+    serial = isinstance(executor, Serial)
 
     def one(method):
-        return optimize_method(config, method, bounds, executor, show_progress)
+        # Concurrent methods would draw their progress bars over each other: a line each.
+        found = optimize_method(config, method, bounds, executor, show_progress and serial)
+        log.info('%s: DLCC-optimal pole %.3f 1/s (%d poles searched)', method,
+                 found['optimal_pole'], len(found['evaluated']))
+        return found
 
-    if isinstance(executor, Serial):
+    if serial:
         found = [one(m) for m in methods]
     else:  # the methods' searches share the cluster
         with ThreadPoolExecutor(len(methods)) as pool:
