@@ -661,12 +661,15 @@ class SupervisorNode(Node):
                       f'{trial.method} --payload {setup.payload!r}'),
         }
         end_ns = (len(trial.t) - 1) * period
+        # The true state is recorded as it was published: only when the sensing is not exact.
+        truth = not config.sensing.exact
         with self._deferred(), BagWriter(path, custom) as bag:
             for topic, kind in TOPICS.items():
-                bag.add_topic(topic, kind, QOS)
+                if truth or topic != TRUE_STATE_TOPIC:
+                    bag.add_topic(topic, kind, QOS)
             for k, raw in enumerate(recorded.states):
                 bag.write('/joint_states', raw, k * period)
-            for k, raw in enumerate(recorded.true_states):
+            for k, raw in enumerate(recorded.true_states if truth else ()):
                 bag.write(TRUE_STATE_TOPIC, raw, k * period)
             for raw in recorded.clock:
                 bag.write('/clock', raw, decode_clock(raw))

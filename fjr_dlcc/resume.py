@@ -154,12 +154,14 @@ def _decoded_states(states):
 def evaluate_recorded(setup, states, commands, reason, true_states):
     """The Trial of a trial's serialized JointStates and Float64MultiArray commands.
 
-    `states` are what the controller saw (/joint_states), `true_states` the plant's true ones;
-    `commands` are those the plant applied, in order; samples past them get NaN (a trial that
-    ended early has no command at its last state, as in the pure loop).
+    `states` are what the controller saw (/joint_states), `true_states` the plant's true ones
+    (with exact sensing: the same messages, or none recorded); `commands` are those the plant
+    applied, in order; samples past them get NaN (a trial that ended early has no command at
+    its last state, as in the pure loop).
     """
-    truth = _decoded_states(true_states)
-    seen = None if setup.config.sensing.exact else _decoded_states(states)
+    exact = setup.config.sensing.exact
+    truth = _decoded_states(states if exact else true_states)
+    seen = None if exact else _decoded_states(states)
     taus = [decode_command(raw)[1] for raw in commands]
     taus += [(math.nan, math.nan)] * (len(truth) - len(taus))
     return evaluate_samples(setup, truth, taus, reason, seen)

@@ -50,11 +50,14 @@ def write_trial(path, setup, index, outcome='pass', extra=None):
               'payload_kg': repr(setup.payload), 'outcome': outcome, 'reason': reason,
               **(extra or {})}
     period = setup.period_ns
+    # As the supervisor records: the true state only when the sensing is not exact.
+    topics = [(STATE_TOPIC, measured)] + (
+        [] if setup.config.sensing.exact else [(TRUE_STATE_TOPIC, states)])
     with BagWriter(path, custom) as bag:
-        bag.add_topic(STATE_TOPIC, 'sensor_msgs/msg/JointState')
-        bag.add_topic(TRUE_STATE_TOPIC, 'sensor_msgs/msg/JointState')
+        for topic, _ in topics:
+            bag.add_topic(topic, 'sensor_msgs/msg/JointState')
         bag.add_topic(COMMAND_TOPIC, 'std_msgs/msg/Float64MultiArray')
-        for topic, xs in ((STATE_TOPIC, measured), (TRUE_STATE_TOPIC, states)):
+        for topic, xs in topics:
             for k, x in enumerate(xs):
                 bag.write(topic, encode_joint_state(
                     k * period, JOINT_NAMES, x[:4], x[4:], (0.0,) * 4), k * period)

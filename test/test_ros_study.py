@@ -49,7 +49,6 @@ LAUNCH_TIMEOUT_S = 900
 COMMANDS = '/effort_controller/commands'
 TOPIC_TYPES = {
     '/joint_states': 'sensor_msgs/msg/JointState',
-    TRUE_STATE_TOPIC: 'sensor_msgs/msg/JointState',
     COMMANDS: 'std_msgs/msg/Float64MultiArray',
     '/clock': 'rosgraph_msgs/msg/Clock',
     '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
@@ -201,8 +200,8 @@ def read_with_rosbags(path):
         connections = {c.topic: c for c in reader.connections}
         topics = {t: c.msgtype for t, c in connections.items()}
         counts = {t: c.msgcount for t, c in connections.items()}
-        wanted = [connections['/joint_states'], connections[TRUE_STATE_TOPIC],
-                  connections[COMMANDS]]
+        wanted = [connections[t] for t in ('/joint_states', TRUE_STATE_TOPIC, COMMANDS)
+                  if t in connections]  # the true state only when the sensing is not exact
         for connection, log_ns, raw in reader.messages(connections=wanted):
             msg = _STORE.deserialize_cdr(raw, connection.msgtype)
             if connection.topic == COMMANDS:
@@ -214,9 +213,10 @@ def read_with_rosbags(path):
                 times.append(log_ns)
                 stamps.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
     shape = (-1, len(STATE_NAMES))
+    measured = np.array(measured, dtype=float).reshape(shape)
     return Recorded(path, info, dict(info.get('custom_data') or {}), topics, counts, times,
-                    stamps, np.array(states, dtype=float).reshape(shape),
-                    np.array(measured, dtype=float).reshape(shape),
+                    stamps, np.array(states, dtype=float).reshape(shape) if states else measured,
+                    measured,
                     np.array(commands, dtype=float).reshape(-1, 2))
 
 
@@ -364,6 +364,8 @@ def test_recordings_open_with_rosbags_and_mcap(study_runs, recordings):
         n = len(trial.t)
         assert info['storage_identifier'] == 'mcap'
         assert recorded.topics.items() >= TOPIC_TYPES.items()
+        exact = study_runs.config.sensing.exact
+        assert (TRUE_STATE_TOPIC in recorded.topics) == (not exact), key
         assert recorded.counts['/joint_states'] == n == len(recorded.states)
         assert recorded.state_times == recorded.state_stamps == [k * period for k in range(n)]
         if trial.reason == '':
