@@ -1,4 +1,4 @@
-# fjr's default robot, path, controller and study (DESIGN.md §1), chosen to reproduce the paper's
+# fjr's default robot, path, controller and study (docs/design.md §1), chosen to reproduce the paper's
 # case study. One ROS 2 parameters file drives every node and the pure tools:
 #   ros2 run fjr plant --ros-args --params-file config/paper.yaml
 #   python -m fjr_dlcc.study --config config/paper.yaml --out results/paper

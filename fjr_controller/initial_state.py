@@ -1,4 +1,4 @@
-"""Where a trial starts: on the path at t = 0 with the path's velocity, springs per DESIGN.md §1.
+"""Where a trial starts: on the path at t = 0, its velocity, springs per docs/design.md §1.
 
 'design': the springs are in the state the controller's own design model predicts —
 link_fl and rotor_fl: th = th_d, θ̇ = θ̇_d (flexible inverse dynamics); joint_fl:

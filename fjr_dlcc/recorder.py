@@ -1,6 +1,6 @@
 """Write one trial's recording as a rosbag2 folder (metadata.yaml + MCAP), without ROS.
 
-Layout, as `ros2 bag record -s mcap` writes it on Jazzy (DESIGN.md §2)::
+Layout, as `ros2 bag record -s mcap` writes it on Jazzy (docs/design.md §2)::
 
     <dir>/metadata.yaml          rosbag2_bagfile_information, version 9
     <dir>/<dirname>_0.mcap       profile 'ros2', schemas 'ros2msg', messages 'cdr'

@@ -1,4 +1,4 @@
-"""Spong's reduced elastic-joint model of the two-link arm with a tip payload (DESIGN.md §1).
+"""Spong's reduced elastic-joint model of the two-link arm with a tip payload (docs/design.md §1).
 
     D11·q̈1 + D12·q̈2 − C·q̇2² − 2·C·q̇1·q̇2 + K·(q1 − th1) = 0
     D12·q̈1 + D22·q̈2 + C·q̇1²             + K·(q2 − th2) = 0      (paper eq. 17)

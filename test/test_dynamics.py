@@ -4,7 +4,7 @@ Reference: the Lagrangian of the planar two-link arm built from geometry (link c
 inertias about them, the tip point mass mt = m_ee + payload, the payload's own inertia Ip about
 the tip turning with link 2 (½·Ip·(q̇1 + q̇2)², Ip = payload·ρ²), rotors ½·Jr·θ̇², springs
 ½·K·(th − q)², no gravity, motor torques as generalized forces on th), differentiated by sympy.
-Nothing here reuses DESIGN.md's closed-form D, C. Random robots, payloads and states are drawn
+Nothing here reuses docs/design.md's closed-form D, C. Random robots, payloads and states are drawn
 with numpy.random.default_rng(seed). Tolerance 1e-10 relative (the model is scalar float64 math;
 its rounding error is ~1e-15).
 """

@@ -1,4 +1,4 @@
-"""Gains from closed-loop poles and the Hurwitz check (DESIGN.md §1, Gains; paper eqs. 5–6, 23–24).
+"""Gains from closed-loop poles, the Hurwitz check (docs/design.md §1, Gains; eqs. 5–6, 23–24).
 
 Gains are ascending (k0 … k_{r−1}) for e⁽ʳ⁾ + k_{r−1}·e⁽ʳ⁻¹⁾ + … + k0·e = 0.
 """
@@ -39,7 +39,7 @@ def spec(paper_config, **changes):
 def test_quadruple_pole_at_minus_ten():
     """(s + 10)⁴ = s⁴ + 40s³ + 600s² + 4000s + 10⁴: gains (10⁴, 4000, 600, 40).
 
-    Reference: the binomial expansion by hand (DESIGN.md's printed values). Tolerance 1e-9
+    Reference: the binomial expansion by hand (docs/design.md's printed values). Tolerance 1e-9
     relative (np.poly of a repeated root rounds).
     """
     assert_allclose(gains_from_poles((-10.0,), 4), (1e4, 4000.0, 600.0, 40.0), rtol=1e-9)
@@ -79,7 +79,7 @@ def test_complex_conjugate_poles():
 
 
 def test_paper_printed_gains_refused_for_relative_degree_4(paper_config):
-    """The paper's k = 20 for all four gains is unstable (DESIGN.md §1): refused, roots shown.
+    """The paper's k = 20 for all four gains is unstable (docs/design.md §1): refused, roots shown.
 
     Reference: the roots of s⁴ + 20s³ + 20s² + 20s + 20 from sympy's nroots (another algorithm
     than numpy's companion-matrix eigenvalues); the message's numbers must match them to 4

@@ -1,4 +1,4 @@
-"""The four control laws against independent derivations (DESIGN.md §1, Controllers).
+"""The four control laws against independent derivations (docs/design.md §1, Controllers).
 
 The reference model is derived here from scratch: the link inertia matrix D(q) and bias c(q, q̇)
 from the Lagrangian of the two links and the tip mass (sympy), the flexible plant
@@ -204,7 +204,7 @@ def test_rotor_fl_gives_rotor_acceleration_v(robot):
 
 
 def test_joint_fl_formula(robot):
-    """joint_fl: tau_i = Jr·D_ii·v_i/K + Jr·q̈_i + K·(th_i − q_i), DESIGN.md's formula.
+    """joint_fl: tau_i = Jr·D_ii·v_i/K + Jr·q̈_i + K·(th_i − q_i), docs/design.md's formula.
 
     Reference: recomputed here with D_ii from the sympy Lagrangian at the current q2,
     q̈_i = K·(th_i − q_i)/D_ii, q⃛_i = K·(θ̇_i − q̇_i)/D_ii and the 4th-order v_i; also the design
@@ -257,7 +257,7 @@ def test_feedforward_is_rigid_inverse_dynamics(robot):
 
 
 def test_make_law_maps_methods(paper_config):
-    """make_law builds the class each method names (DESIGN.md §1's four controllers)."""
+    """make_law builds the class each method names (docs/design.md §1's four controllers)."""
     model = ArmModel(paper_config.robot, 0.0)
     expected = {'link_fl': (LinkFL, GAINS4), 'rotor_fl': (RotorFL, GAINS2),
                 'joint_fl': (JointFL, GAINS4), 'feedforward': (Feedforward, ())}
@@ -273,7 +273,7 @@ METHODS = ('link_fl', 'rotor_fl', 'joint_fl', 'feedforward')
 
 @pytest.mark.parametrize('method', METHODS)
 def test_initial_state_design_rule(robot, method):
-    """'design': springs as the controller's own design model predicts (DESIGN.md §1).
+    """'design': springs as the controller's own design model predicts (docs/design.md §1).
 
     Reference: link_fl, rotor_fl: th = th_d(0), θ̇ = θ̇_d(0) from the sympy flexible inverse
     dynamics; joint_fl: th_i = q_i + D_ii·q̈_d,i/K, θ̇_i = q̇_i + D_ii·q⃛_d,i/K with the sympy D;
@@ -316,7 +316,7 @@ def test_design_state_starts_link_fl_without_error(paper_config):
 
 @pytest.mark.parametrize('method', METHODS)
 def test_initial_state_rest_rule(paper_config, method):
-    """'rest': unloaded springs for every method, th = q_d(0), θ̇ = q̇_d(0) (DESIGN.md §1).
+    """'rest': unloaded springs for every method, th = q_d(0), θ̇ = q̇_d(0) (docs/design.md §1).
 
     Reference: the analytic reference at t = 0; exact equality.
     """

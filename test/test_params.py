@@ -1,7 +1,7 @@
 """Parameter validation: every invalid field is refused naming it; the YAML loader; the defaults.
 
-References: the allowed ranges written here from the physics and DESIGN.md (not read from
-fjr_sim.params' metadata), DESIGN.md §1's default robot, and package.xml's <version>.
+References: the allowed ranges written here from the physics and docs/design.md (not read from
+fjr_sim.params' metadata), docs/design.md §1's default robot, and package.xml's <version>.
 """
 
 from dataclasses import MISSING, fields, replace
@@ -218,7 +218,7 @@ def test_malformed_file_is_refused(tmp_path, text):
 
 
 def test_paper_yaml_has_the_design_defaults():
-    """config/paper.yaml holds DESIGN.md §1's default robot, motor, path, rate and R_p."""
+    """config/paper.yaml holds docs/design.md §1's default robot, motor, path, rate and R_p."""
     config = load_config(REPO / 'config' / 'paper.yaml')
     assert isinstance(config, Config)
     r = config.robot

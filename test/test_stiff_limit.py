@@ -1,7 +1,8 @@
 r"""Stiff-spring limit: with K → ∞ the elastic-joint arm moves like the rigid arm.
 
 Reference: the rigid model (D(q) + Jr·I)·q̈ + c(q, q̇) = tau, with D and c written here from the
-geometry of DESIGN.md §1 (not from ArmModel), integrated by scipy's DOP853 at rtol = atol = 1e-12.
+geometry of docs/design.md §1 (not from ArmModel), integrated by scipy's DOP853 at
+rtol = atol = 1e-12.
 
 Tolerance, derived. Let δ = th − q (spring deflection). The rotor equations give
 Jr·(q̈ + δ̈) = tau − K·δ and the link equations D·q̈ + c = K·δ; adding them,
@@ -49,7 +50,7 @@ MAX_DTAU = max(abs(a) * w for a, w in zip(AMPLITUDE, OMEGA, strict=True))  # 25 
 
 
 def _rigid_final(robot, payload):
-    """Rigid-arm (q, q̇) at DURATION, from rest at Q0, under _torque; D, c from DESIGN.md §1."""
+    """Rigid-arm (q, q̇) at DURATION from rest at Q0 under _torque; D, c of docs/design.md §1."""
     r = robot
     mt = r.m_ee + payload
 

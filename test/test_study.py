@@ -121,7 +121,7 @@ def test_dlcc_passes_and_one_tolerance_heavier_fails(full_study, paper_config, m
 def test_binding_constraints_and_ranking(full_study):
     """Open loop bound by accuracy, linearized controllers by actuators, link_fl > feedforward.
 
-    Reference: DESIGN.md §1 and the paper's §6 (qualitative, no tolerance).
+    Reference: docs/design.md §1 and the paper's §6 (qualitative, no tolerance).
     """
     c = full_study.summary['controllers']
     assert c['feedforward']['search']['binding'] == 'accuracy'

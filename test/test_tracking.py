@@ -1,7 +1,7 @@
-"""Closed-loop tracking along the paper's path (DESIGN.md §1, Controllers and Digital control).
+"""Closed-loop tracking along the paper's path (docs/design.md §1, Controllers, Digital control).
 
 References computed here, apart from fjr: the desired link angles by closed-form inverse
-kinematics of the path polynomials; the arm's D(q), c(q, q̇) from DESIGN.md's printed formulas;
+kinematics of the path polynomials; the arm's D(q), c(q, q̇) from docs/design.md's printed formulas;
 and the error dynamics' solutions by scipy.linalg.expm of the companion matrix of the poles.
 """
 
@@ -50,7 +50,7 @@ def desired_jet0(cfg, h=1e-3):
 
 
 def mass_and_bias(robot, payload, q2, dq1, dq2):
-    """D(q2) (2 × 2) and c (2,) by DESIGN.md §1's printed formulas (mt = m_ee + payload)."""
+    """D(q2) (2 × 2) and c (2,) by docs/design.md §1's printed formulas (mt = m_ee + payload)."""
     r = robot
     mt = r.m_ee + payload
     c2 = np.cos(q2)
@@ -134,8 +134,8 @@ def test_link_fl_error_follows_fourth_order_dynamics(paper_config, case):
 
     Reference: expm of the companion matrix of (s + 10)⁴ from e, ė, ë, e⃛ at t = 0, computed here:
     the perturbed q changes the spring torque, hence ë(0) and e⃛(0), which are computed from
-    DESIGN.md's D, c at the perturbed state minus the reference's derivatives (finite differences
-    of the inverse kinematics). 20 kHz, 1.5 s of the path, 0.5 kg. Tolerance 1% of |e0| per joint.
+    docs/design.md's D, c at the perturbed state minus the reference's derivatives (finite
+    differences of the inverse kinematics). 20 kHz, 1.5 s of the path, 0.5 kg. Tolerance 1% of |e0| per joint.
     Measured deviation (commit 088d1c1): ≤ 0.015% of e0 (small), ≤ 0.006% (large); with ë(0) and
     e⃛(0) wrongly taken as 0 the deviation would be 16–61% of e0.
     """
@@ -173,7 +173,7 @@ def test_link_fl_error_follows_fourth_order_dynamics(paper_config, case):
 
 
 def rotor_reference_angles(cfg, payload, reference, t):
-    """th_d(t) = q_d + K⁻¹·(D(q_d)·q̈_d + c(q_d, q̇_d)) (n × 2) with DESIGN.md's D and c.
+    """th_d(t) = q_d + K⁻¹·(D(q_d)·q̈_d + c(q_d, q̇_d)) (n × 2) with docs/design.md's D and c.
 
     q_d and its derivatives are the trial's joint reference (the path's inverse kinematics).
     """
@@ -189,8 +189,8 @@ def test_rotor_fl_error_follows_second_order_dynamics(paper_config):
     """With an initial rotor error, e = th − th_d solves ë + kd·ė + kp·e = 0.
 
     Reference: expm of the companion matrix of (s + 10)² from e(0) and ė(0), with th_d computed
-    here from DESIGN.md's D, c and θ̇_d(0) by a central difference of th_d(t) at t = 0 (h = 0.1 ms).
-    Perturbation th += (3e-4, −2e-4) rad, θ̇ += (2e-3, −1e-3) rad/s (the default motor does not
+    here from docs/design.md's D, c and θ̇_d(0) by a central difference of th_d(t) at t = 0
+    (h = 0.1 ms). Perturbation th += (3e-4, −2e-4) rad, θ̇ += (2e-3, −1e-3) rad/s (the default motor does not
     clip it); 20 kHz, 1.5 s, 0.5 kg.
     Tolerance 1% of |e0| per joint. Measured (commit 088d1c1): ≤ 0.02% of e0.
     """

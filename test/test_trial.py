@@ -296,7 +296,7 @@ def test_the_plant_integrates_the_applied_torque_with_the_true_payload(clipped_s
 def test_utilization_recomputed(clipped_setup):
     """joint_utilization = |tau_cmd| / band limit on the torque's side; utilization the max.
 
-    Reference: the band of DESIGN.md §1 written here (limit ts − ts/w·θ̇ for tau ≥ 0,
+    Reference: the band of docs/design.md §1 written here (limit ts − ts/w·θ̇ for tau ≥ 0,
     ts + ts/w·θ̇ below, inf where the limit is ≤ 0), and fjr_sim.motor.utilization; 1e-15.
     """
     setup, _, trial = clipped_setup

@@ -2,7 +2,7 @@
 
 References: the true parameters computed here by hand ((1 + e)·p); the documented draw
 (numpy default_rng([robust.seed, i]): eight uniforms in [−1, 1), then the sensing seed); and, for
-whole trials, a loop written here: Spong's model in matrix form from DESIGN.md's formulas,
+whole trials, a loop written here: Spong's model in matrix form from docs/design.md's formulas,
 integrated over each control period by scipy's DOP853 (rtol 1e-12) with the clipped torque held,
 the controller fed the documented delayed, noisy measurement. Only the control law itself is
 fjr's (tested in test_laws).
