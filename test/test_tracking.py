@@ -135,7 +135,8 @@ def test_link_fl_error_follows_fourth_order_dynamics(paper_config, case):
     Reference: expm of the companion matrix of (s + 10)⁴ from e, ė, ë, e⃛ at t = 0, computed here:
     the perturbed q changes the spring torque, hence ë(0) and e⃛(0), which are computed from
     docs/design.md's D, c at the perturbed state minus the reference's derivatives (finite
-    differences of the inverse kinematics). 20 kHz, 1.5 s of the path, 0.5 kg. Tolerance 1% of |e0| per joint.
+    differences of the inverse kinematics). 20 kHz, 1.5 s of the path, 0.5 kg. Tolerance 1% of
+    |e0| per joint.
     Measured deviation (commit 088d1c1): ≤ 0.015% of e0 (small), ≤ 0.006% (large); with ë(0) and
     e⃛(0) wrongly taken as 0 the deviation would be 16–61% of e0.
     """
@@ -190,8 +191,8 @@ def test_rotor_fl_error_follows_second_order_dynamics(paper_config):
 
     Reference: expm of the companion matrix of (s + 10)² from e(0) and ė(0), with th_d computed
     here from docs/design.md's D, c and θ̇_d(0) by a central difference of th_d(t) at t = 0
-    (h = 0.1 ms). Perturbation th += (3e-4, −2e-4) rad, θ̇ += (2e-3, −1e-3) rad/s (the default motor does not
-    clip it); 20 kHz, 1.5 s, 0.5 kg.
+    (h = 0.1 ms). Perturbation th += (3e-4, −2e-4) rad, θ̇ += (2e-3, −1e-3) rad/s (the default
+    motor does not clip it); 20 kHz, 1.5 s, 0.5 kg.
     Tolerance 1% of |e0| per joint. Measured (commit 088d1c1): ≤ 0.02% of e0.
     """
     cfg = with_controller(paper_config, method='rotor_fl', rate_hz=20000.0)
