@@ -52,6 +52,7 @@ def compiler():
 
 
 def _key(source, version):
+    """The cache key of C text `source` built by the compiler of `version` (24 hex digits)."""
     h = hashlib.sha256()
     for part in (source, version, ' '.join(FLAGS), ca.__version__, platform.machine()):
         h.update(part.encode())
@@ -60,6 +61,24 @@ def _key(source, version):
 
 
 _warned = []
+
+
+def c_source(f):
+    """The C text CasADi's code generator writes for Function `f`."""
+    with tempfile.TemporaryDirectory() as tmp:
+        generator = ca.CodeGenerator(f'{f.name()}.c', {'with_header': False})
+        generator.add(f)
+        return Path(generator.generate(tmp + os.sep)).read_text()
+
+
+def cache_key(f, source=None):
+    """`<name>_<key>`: what names f's library in the cache (C text, compiler, flags, CasADi).
+
+    Without a compiler the key still names the C text (the virtual machine runs the same
+    expressions), with 'vm' in place of the compiler's version.
+    """
+    found = compiler()
+    return f'{f.name()}_{_key(source or c_source(f), found[1] if found else "vm")}'
 
 
 def compiled(f):
@@ -71,14 +90,13 @@ def compiled(f):
             print("fjr: no C compiler (gcc) found; trials run in CasADi's virtual machine "
                   '(same results, slower). On Debian: apt-get install gcc', file=sys.stderr)
         return f
-    cc, version = found
+    cc = found[0]
     folder = cache_dir()
     folder.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
-        generator = ca.CodeGenerator(f'{f.name()}.c', {'with_header': False})
-        generator.add(f)
-        c_file = Path(generator.generate(tmp + os.sep))
-        library = folder / f'{f.name()}_{_key(c_file.read_text(), version)}.so'
+        c_file = Path(tmp) / f'{f.name()}.c'
+        c_file.write_text(c_source(f))
+        library = folder / f'{cache_key(f, c_file.read_text())}.so'
         if not library.exists():
             fd, partial = tempfile.mkstemp(suffix='.so.partial', dir=folder)
             os.close(fd)
