@@ -12,7 +12,7 @@ setup(
     name=package_name,
     version=version,
     packages=find_packages(include=['fjr_sim', 'fjr_sim.*', 'fjr_controller', 'fjr_controller.*',
-                                    'fjr_dlcc', 'fjr_dlcc.*']),
+                                    'fjr_dlcc', 'fjr_dlcc.*', 'fjr_ros', 'fjr_ros.*']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),

@@ -27,21 +27,20 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayou
 from std_srvs.srv import Trigger
 
 from fjr_controller.trial import setup_trial
-from fjr_sim.params import ConfigError
-from fjr_sim.path import PathError
-from fjr_sim.ros_common import (
+from fjr_ros.loop import SubscriptionLoop
+from fjr_ros.main import log_discovery_range, run
+from fjr_ros.parameters import (
     LARGEST,
-    RELIABLE,
-    SubscriptionLoop,
     accept_integers_for_doubles,
     config_sections_from_parameters,
     declare,
     declare_config,
-    log_discovery_range,
     parameter_value,
     refusing_invalid,
-    run,
 )
+from fjr_ros.qos import RELIABLE
+from fjr_sim.params import ConfigError
+from fjr_sim.path import PathError
 from fjr_sim.state import JointNameError, joint_indices, state_from_joints
 from fjr_sim.topics import COMMAND_TOPIC, STATE_TOPIC
 

@@ -89,24 +89,22 @@ from fjr_dlcc.resume import (
 from fjr_dlcc.store import OutputFolderError
 from fjr_dlcc.study import print_table, run_and_report
 from fjr_dlcc.tf import encode_tf, frames, link_poses
-from fjr_sim import __version__
-from fjr_sim.markers import DESIRED_PATH, TIP
-from fjr_sim.params import SECTIONS, UNCERTAIN, ConfigError
-from fjr_sim.path import PathError
-from fjr_sim.ros_common import (
+from fjr_ros.graph import UNNAMED, fully_qualified, publisher_names
+from fjr_ros.loop import SubscriptionLoop
+from fjr_ros.main import ensure_localhost_discovery, log_discovery_range
+from fjr_ros.parameters import (
     LARGEST,
-    RELIABLE,
-    UNNAMED,
-    SubscriptionLoop,
     accept_integers_for_doubles,
     config_sections_from_parameters,
     declare,
     declare_config,
-    ensure_localhost_discovery,
-    fully_qualified,
-    log_discovery_range,
-    publisher_names,
+    section_parameters,
 )
+from fjr_ros.qos import RELIABLE
+from fjr_sim import __version__
+from fjr_sim.markers import DESIRED_PATH, TIP
+from fjr_sim.params import SECTIONS, UNCERTAIN, ConfigError
+from fjr_sim.path import PathError
 from fjr_sim.topics import (
     CLOCK_TOPIC,
     COMMAND_TOPIC,
@@ -215,33 +213,6 @@ class Interruption:
     def _raise(self):
         if self.signum is not None and not self._held:
             raise Interrupted(self.signum)
-
-
-def section_parameters(config, sections):
-    """Rclpy Parameters `section.field` of a Config's sections, typed as the nodes declare them.
-
-    path.q goes as `path.q.<joint>` (as ROS flattens the params file's mapping); an optional
-    field without a value (a URDF robot's planar keys) is not sent: the nodes, started with the
-    same params file, have it unset too.
-    """
-    out = []
-    for section in sections:
-        values = getattr(config, section)
-        for name in SECTIONS[section].__dataclass_fields__:
-            value = getattr(values, name)
-            full = f'{section}.{name}'
-            if section == 'path' and name == 'q':
-                out += [Parameter(f'{full}.{joint}', Parameter.Type.DOUBLE_ARRAY, list(c))
-                        for joint, c in value]
-            elif value is None:
-                continue
-            elif isinstance(value, tuple):
-                kind = (Parameter.Type.STRING_ARRAY if value and isinstance(value[0], str)
-                        else Parameter.Type.DOUBLE_ARRAY)
-                out.append(Parameter(full, kind, list(value)))
-            else:
-                out.append(Parameter(full, value=value))
-    return out
 
 
 def _text(value):

@@ -34,7 +34,6 @@ from rcl_interfaces.msg import (
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header, String
@@ -42,6 +41,20 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 from fjr_controller.reference import desired_path, path_reference
+from fjr_ros.graph import UNNAMED, publisher_names
+from fjr_ros.loop import SubscriptionLoop
+from fjr_ros.main import log_discovery_range, run
+from fjr_ros.parameters import (
+    LARGEST,
+    accept_integers_for_doubles,
+    config_sections_from_parameters,
+    declare,
+    declare_config,
+    parameter_value,
+    refusing_invalid,
+)
+from fjr_ros.qos import LATCHED, RELIABLE
+from fjr_ros.stamps import stamp_of
 from fjr_sim import robot as robots
 from fjr_sim.arm import param_layout
 from fjr_sim.clock import sample_count
@@ -49,22 +62,6 @@ from fjr_sim.markers import DESIRED_PATH, TIP
 from fjr_sim.params import ConfigError
 from fjr_sim.path import PathError
 from fjr_sim.plant import Plant, divergence_reason
-from fjr_sim.ros_common import (
-    LARGEST,
-    RELIABLE,
-    UNNAMED,
-    SubscriptionLoop,
-    accept_integers_for_doubles,
-    config_sections_from_parameters,
-    declare,
-    declare_config,
-    log_discovery_range,
-    parameter_value,
-    publisher_names,
-    refusing_invalid,
-    run,
-    stamp_of,
-)
 from fjr_sim.state import joint_state_names, state_slices
 from fjr_sim.topics import (
     CLOCK_TOPIC,
@@ -81,9 +78,6 @@ from fjr_sim.topics import (
 # (gazebo_ros: 10 Hz): a use_sim_time node's executor then wakes for a tenth of the steps.
 CLOCK_STEPS_DEFAULT = 10
 LOOKUP_S = 0.5  # least wall time between two graph lookups of foreign publishers [s]
-# /robot_description as robot_state_publisher offers it: the last one kept for late joiners.
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 class PlantNode(Node):

@@ -3,7 +3,7 @@
 Each section of the configuration (fjr_sim.params, fjr_controller.spec, fjr_dlcc.spec) is a
 frozen dataclass whose fields carry their description (with unit) and allowed range as metadata:
 `__post_init__` validates from it (validate_fields), and the nodes declare their ROS parameters
-from it (fjr_sim.ros_common).
+from it (fjr_ros.parameters).
 """
 
 from dataclasses import MISSING, field, fields

@@ -23,9 +23,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from fjr_controller.trial import setup_trial, simulate
+from fjr_ros.main import ensure_localhost_discovery
 from fjr_sim.node import CLOCK_STEPS_DEFAULT
 from fjr_sim.plant import Plant
-from fjr_sim.ros_common import ensure_localhost_discovery
 from fjr_sim.state import joint_indices, joint_state_names, state_from_joints
 from fjr_sim.topics import COMMAND_TOPIC
 

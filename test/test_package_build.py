@@ -49,6 +49,7 @@ def test_colcon_build_installs_the_ament_python_layout(ros_workspace):
     for module in MODULES:
         assert (site_packages(prefix) / module / '__init__.py').is_file()
         assert (site_packages(prefix) / module / 'node.py').is_file()
+    assert (site_packages(prefix) / 'fjr_ros' / 'main.py').is_file()  # the nodes' plumbing
     assert ros_workspace.build_seconds < 120
 
 

@@ -2,8 +2,8 @@
 
 Reference: sys.modules of a fresh interpreter after importing every module of fjr_sim,
 fjr_controller and fjr_dlcc that pkgutil finds (so new modules are covered without editing this
-file), except those whose name contains 'node' or 'launch' (the ROS entry points) and
-fjr_sim.ros_common (the plumbing those nodes share).
+file), except those whose name contains 'node' or 'launch' (the ROS entry points); fjr_ros, the
+plumbing those nodes share, is not among the packages probed.
 """
 
 import json
@@ -19,7 +19,7 @@ PACKAGES = ('fjr_sim', 'fjr_controller', 'fjr_dlcc')
 ROS_MODULES = ('rclpy', 'rosidl_runtime_py', 'sensor_msgs', 'std_msgs', 'rosgraph_msgs',
                'std_srvs', 'builtin_interfaces', 'rcl_interfaces', 'diagnostic_msgs',
                'geometry_msgs', 'visualization_msgs')
-ROS_SIDE = ('node', 'launch', 'ros_common')  # parts of the names of the modules that use ROS
+ROS_SIDE = ('node', 'launch')  # parts of the names of the modules that use ROS
 
 # Imports each module in turn and reports which ROS modules appeared after it (its culprits).
 PROBE = r"""

@@ -1,4 +1,4 @@
-"""fjr_sim.ros_common.SubscriptionLoop: per-step subscriptions served on their own thread.
+"""fjr_ros.loop.SubscriptionLoop: per-step subscriptions served on their own thread.
 
 In this process, in the probe's private domain and rclpy context: a node with a loop is spun by
 an ordinary executor (as `ros2 run` spins the nodes) while the probe publishes to it. Reference:
@@ -9,7 +9,8 @@ import threading
 
 from std_msgs.msg import Float64MultiArray
 
-from fjr_sim.ros_common import RELIABLE, SubscriptionLoop
+from fjr_ros.loop import SubscriptionLoop
+from fjr_ros.qos import RELIABLE
 
 
 def start_node_with_loop(probe, callback):

@@ -1,20 +1,15 @@
-"""ROS plumbing the fjr nodes share: parameters from params.py metadata, main loop, graph.
+"""Node parameters from the Config dataclasses' metadata, and Config sections built back from them.
 
-Parameters are declared from the Config dataclasses' metadata (type, unit, range), integers taken
-for doubles as fjr_sim.params does, and Config sections built back from them. SubscriptionLoop
-serves a node's per-step subscriptions on a thread of its own; `run` is the standard main.
-Imports rclpy: only the node modules use it, never the pure core.
+Each field of fjr_sim.params (and the controller's and study's sections) is declared as a
+`section.field` parameter with its type, description (unit) and range; integers are taken for
+doubles as fjr_sim.params does; `config_sections_from_parameters` validates the sections back;
+`section_parameters` turns a Config into the Parameters a supervisor sends.
 """
 
 from dataclasses import asdict, fields
-import os
 from pathlib import Path
-import signal
 import sys
-import threading
-import traceback
 
-from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
@@ -22,17 +17,8 @@ from rcl_interfaces.msg import (
     ParameterType,
     SetParametersResult,
 )
-import rclpy
-from rclpy.callback_groups import CallbackGroup
-from rclpy.exceptions import (
-    InvalidParameterTypeException,
-    InvalidParameterValueException,
-    ParameterUninitializedException,
-)
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from fjr_sim.params import (
     SECTIONS,
@@ -44,14 +30,7 @@ from fjr_sim.params import (
 from fjr_sim.path import PathError
 from fjr_sim.schema import field_description
 
-DISCOVERY_RANGE = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
-# Deep enough for a whole trial: a recorder that falls behind catches up instead of losing data.
-RELIABLE = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
 LARGEST = sys.float_info.max
-UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'  # rmw's name of a node not yet discovered
-UNNAMED = 'a node not named yet'
-SPIN_POLL_S = 0.25  # longest wait of a node's executor before it looks at its context [s]
-
 _PARAMETER_TYPES = {
     'float': ParameterType.PARAMETER_DOUBLE, 'int': ParameterType.PARAMETER_INTEGER,
     'str': ParameterType.PARAMETER_STRING, 'bool': ParameterType.PARAMETER_BOOL,
@@ -291,158 +270,28 @@ def declare_config(node, sections):
     return defaults
 
 
-def log_discovery_range(node):
-    """Log the node's ROS_AUTOMATIC_DISCOVERY_RANGE (where its DDS discovery may reach)."""
-    node.get_logger().info(f'{DISCOVERY_RANGE}={os.environ.get(DISCOVERY_RANGE, "")}')
+def section_parameters(config, sections):
+    """Rclpy Parameters `section.field` of a Config's sections, typed as the nodes declare them.
 
-
-def ensure_localhost_discovery():
-    """Keep DDS on this host unless the user chose otherwise; call before rclpy.init."""
-    os.environ.setdefault(DISCOVERY_RANGE, 'LOCALHOST')
-    return os.environ[DISCOVERY_RANGE]
-
-
-class _LoopOnly(CallbackGroup):
-    """Entities no executor runs: their SubscriptionLoop takes their messages."""
-
-    def can_execute(self, entity):
-        return False
-
-    def beginning_execution(self, entity):
-        return False
-
-    def ending_execution(self, entity):
-        pass
-
-
-class SubscriptionLoop:
-    """A node's per-step subscriptions, served on their own thread instead of by the executor.
-
-    rclpy's executor rebuilds its wait set from every entity of the node (a dozen parameter and
-    trigger services) and schedules each callback as a task: about half of each node's CPU per
-    lockstep step here (bench/ros_speed.py, the plant: 0.50 ms per step through the executor,
-    0.28 ms with this loop). This thread waits on the per-step subscriptions alone, with rclpy's
-    own WaitSet binding as rclpy.wait_for_message does (rclpy pinned in requirements.txt), and
-    runs their callbacks under `lock`; the node's executor callbacks take `lock` too, so no two
-    callbacks of the node run at once. Stop it before the node is destroyed.
+    path.q goes as `path.q.<joint>` (as ROS flattens the params file's mapping); an optional
+    field without a value (a URDF robot's planar keys) is not sent: the nodes, started with the
+    same params file, have it unset too.
     """
-
-    POLL_NS = 100_000_000  # longest wait before looking whether to stop [ns]
-
-    def __init__(self, node):
-        self.lock = threading.Lock()
-        self._node = node
-        self._group = _LoopOnly()
-        self._entries = []
-        self._stopping = threading.Event()
-        self._thread = None
-
-    def subscribe(self, kind, topic, callback, qos, raw=False):
-        """Subscribe `callback` to `topic`; call before start()."""
-        subscription = self._node.create_subscription(
-            kind, topic, callback, qos, callback_group=self._group, raw=raw)
-        self._entries.append((subscription, callback))
-
-    def start(self):
-        """Serve the subscriptions from now on."""
-        self._thread = threading.Thread(
-            target=self._serve, name=f'{self._node.get_name()}-subscriptions', daemon=True)
-        self._thread.start()
-
-    def stop(self):
-        """Stop serving; returns once no callback runs any more."""
-        self._stopping.set()
-        if self._thread is not None:
-            self._thread.join()
-            self._thread = None
-
-    def _serve(self):
-        context = self._node.context
-        entries = [(s.handle, s.handle.pointer, s.msg_type, s.raw, s.topic_name, callback)
-                   for s, callback in self._entries]
-        wait_set = _rclpy.WaitSet(len(entries), 0, 0, 0, 0, 0, context.handle)
-        while not self._stopping.is_set() and context.ok():
-            try:
-                wait_set.clear_entities()
-                for handle, *_ in entries:
-                    wait_set.add_subscription(handle)
-                wait_set.wait(self.POLL_NS)
-            except Exception:  # the context was shut down meanwhile (Ctrl-C)
-                if context.ok():
-                    raise
-                return
-            ready = wait_set.get_ready_entities('subscription')
-            for handle, pointer, msg_type, raw, topic, callback in entries:
-                if pointer not in ready:
-                    continue
-                taken = handle.take_message(msg_type, raw)
-                if taken is None:
-                    continue
-                with self.lock:
-                    try:
-                        callback(taken[0])
-                    except Exception:  # keep serving the other messages; say why
-                        if not context.ok():
-                            return  # it failed because the context was shut down (a signal)
-                        self._node.get_logger().error(
-                            f'{topic} callback failed:\n{traceback.format_exc()}')
-
-
-def publisher_names(node, topic):
-    """Fully qualified names of the nodes publishing on `topic`, once per publisher, sorted.
-
-    A publisher whose node the graph does not name yet (rmw's _NODE_NAME_UNKNOWN_: its
-    endpoint is discovered before its node, for up to seconds) is UNNAMED.
-    """
-    return sorted(UNNAMED if e.node_name == UNKNOWN_NODE
-                  else fully_qualified(e.node_namespace, e.node_name)
-                  for e in node.get_publishers_info_by_topic(topic))
-
-
-def fully_qualified(namespace, name):
-    """'/ns/name' of a node's namespace and name."""
-    return f'{namespace.rstrip("/")}/{name}'
-
-
-def stamp_of(ns):
-    """builtin_interfaces/Time of an integer nanosecond count."""
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
-
-
-def run(node_class, args=None):
-    """The standard main of an fjr node: init, spin until Ctrl-C or shutdown, clean up.
-
-    On SIGINT and SIGTERM rclpy's own handler shuts the context down. Python's KeyboardInterrupt
-    is not raised on top (it can land anywhere, e.g. in a __del__ that swallows it with a
-    traceback). The executor waits at most SPIN_POLL_S at a time: rclpy's handler can shut the
-    context down between two waits of rclpy.spin, whose next wait then never returns (seen
-    here about once in 20 stops); and one that meets the context already shut down (rclpy
-    raises RCLError then) ends as quietly.
-    """
-    ensure_localhost_discovery()
-    signal.signal(signal.SIGINT, lambda signum, frame: None)  # rclpy chains to it after its own
-    rclpy.init(args=args)
-    node = None
-    executor = SingleThreadedExecutor()
-    code = 0
-    try:
-        node = node_class()
-        executor.add_node(node)
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=SPIN_POLL_S)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except _rclpy.RCLError:
-        if rclpy.ok():
-            raise
-    except (ConfigError, PathError, InvalidParameterTypeException,
-            InvalidParameterValueException) as error:
-        rclpy.logging.get_logger(node_class.__name__).fatal(f'bad configuration: {error}')
-        code = 2
-    finally:
-        executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    if code:
-        sys.exit(code)
+    out = []
+    for section in sections:
+        values = getattr(config, section)
+        for name in SECTIONS[section].__dataclass_fields__:
+            value = getattr(values, name)
+            full = f'{section}.{name}'
+            if section == 'path' and name == 'q':
+                out += [Parameter(f'{full}.{joint}', Parameter.Type.DOUBLE_ARRAY, list(c))
+                        for joint, c in value]
+            elif value is None:
+                continue
+            elif isinstance(value, tuple):
+                kind = (Parameter.Type.STRING_ARRAY if value and isinstance(value[0], str)
+                        else Parameter.Type.DOUBLE_ARRAY)
+                out.append(Parameter(full, kind, list(value)))
+            else:
+                out.append(Parameter(full, value=value))
+    return out
