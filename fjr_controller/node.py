@@ -9,16 +9,25 @@ of `controller.method`. Path time is the state's stamp minus the stamp of the fi
 start or `~/reset`; past the path's end the law holds the final pose. Parameter changes take
 effect at `~/reset`.
 
-Every command is tagged with this instance of the controller: `layout.dim` holds one dimension
-labelled `<fully qualified node name>#<random instance token>` (size n, stride n; ros2_control's
-forward_command_controller ignores the layout). `~/reset` answers with the label, so that the
-supervisor can tell the plant which commands to integrate (its `command_source` parameter).
+Every command is tagged with this instance of the controller and its reset: `layout.dim` holds
+one dimension labelled `<fully qualified node name>#<random instance token>.<generation>` (size
+n, stride n; ros2_control's forward_command_controller ignores the layout), where the generation
+counts the resets. A supervisor tells the plant which commands to integrate (its
+`command_source`): a reset by anyone else changes the tag, so the plant integrates none of the
+commands after it.
+
+What the controller did is reported as structured `fjr/controller` statuses on /diagnostics
+(fjr_sim.protocol): at each reset what it applied and its tag; a state the law gives no command
+for, and a JointState it cannot read (at the first after a reset, then at most every
+REPORT_S).
 """
 
 from dataclasses import replace
 import math
 import secrets
+import time
 
+from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -26,7 +35,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 from std_srvs.srv import Trigger
 
-from fjr_controller.trial import setup_trial
+from fjr_controller.trial import setup_trial, torque_reason
 from fjr_ros.loop import SubscriptionLoop
 from fjr_ros.main import log_discovery_range, run
 from fjr_ros.parameters import (
@@ -39,17 +48,16 @@ from fjr_ros.parameters import (
     refusing_invalid,
 )
 from fjr_ros.qos import RELIABLE
+from fjr_ros.stamps import stamp_ns
+from fjr_ros.status import ERROR, OK, status_array
+from fjr_sim import protocol
 from fjr_sim.params import ConfigError
 from fjr_sim.path import PathError
-from fjr_sim.state import JointNameError, joint_indices, state_from_joints
-from fjr_sim.topics import COMMAND_TOPIC, STATE_TOPIC
+from fjr_sim.state import JointNameError, joint_indices, rotor_names, state_from_joints
+from fjr_sim.topics import COMMAND_TOPIC, DIAGNOSTICS_TOPIC, STATE_TOPIC
 
-TAG_PREFIX = 'commands tagged '  # in the ~/reset answer, before the label
-
-
-def tag_of(reset_message):
-    """The command label in a controller's `~/reset` answer, or '' if it names none."""
-    return reset_message.rpartition(TAG_PREFIX)[2] if TAG_PREFIX in reset_message else ''
+REPORT_S = 1.0  # least wall time between two statuses of one kind after the first [s]
+ORDERS = 8  # joint-name orders kept looked up (a driver sends one; a bound on the memory)
 
 
 class ControllerNode(Node):
@@ -71,18 +79,26 @@ class ControllerNode(Node):
             floating_point_range=[FloatingPointRange(from_value=0.0, to_value=LARGEST)]))
         accept_integers_for_doubles(self)
         self.add_on_set_parameters_callback(refusing_invalid(self._build))
-        self.label = f'{self.get_fully_qualified_name()}#{secrets.token_hex(4)}'
+        self._instance = f'{self.get_fully_qualified_name()}#{secrets.token_hex(4)}'
+        self._generation = -1  # resets so far (the first configuration is generation 0)
         self._command = Float64MultiArray(layout=MultiArrayLayout(
-            dim=[MultiArrayDimension(label=self.label, size=0, stride=0)]))
+            dim=[MultiArrayDimension(label='', size=0, stride=0)]))
         self._command_pub = self.create_publisher(Float64MultiArray, COMMAND_TOPIC, RELIABLE)
+        self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, RELIABLE)
         self._loop = SubscriptionLoop(self)
-        self._loop.subscribe(JointState, STATE_TOPIC, self._on_state, RELIABLE)
+        self._state_sub = self._loop.subscribe(JointState, STATE_TOPIC, self._on_state, RELIABLE)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self._indices = {}
+        self._reported = {}  # status event -> monotonic time it was last published
         self._configure()
         self._loop.start()
         self.get_logger().info(f'controller ready: {self._method}, gains {list(self._gains)}, '
-                               f'commands tagged {self.label}')
+                               f'commands tagged {self.tag}')
+
+    @property
+    def tag(self):
+        """The label of the commands from now on: instance and generation."""
+        return self._command.layout.dim[0].label
 
     def destroy_node(self):
         """Stop the subscription thread, then destroy the node."""
@@ -102,16 +118,27 @@ class ControllerNode(Node):
             raise ConfigError(f'rotor_joints names {len(rotors)} joints; the arm has '
                               f'{len(joints)} ({", ".join(joints)}): give one rotor per joint, '
                               'or none for <joint>_rotor')
-        return setup.law, setup.gains, config.controller.method, joints, rotors
+        return (setup.law, setup.gains, config.controller.method, joints, rotors, payload,
+                protocol.settings_digest(sections))
 
     def _configure(self):
-        self._law, self._gains, self._method, self._joints, self._rotors = self._build()
+        (self._law, self._gains, self._method, self._joints, self._rotors, payload,
+         digest) = self._build()
         n = len(self._joints)
+        self._generation += 1
         dim = self._command.layout.dim[0]
         dim.size = dim.stride = n
+        dim.label = f'{self._instance}.{self._generation}'
         self._n = n
         self._indices.clear()
+        self._reported.clear()
         self._t0 = None
+        self._publish_status(OK, 'reset', {
+            'event': protocol.RESET, 'tag': self.tag, 'generation': self._generation,
+            'method': self._method, 'gains': list(self._gains), 'payload_kg': payload,
+            'rotor_joints': list(self._rotors or rotor_names(self._joints)), 'settings': digest,
+            'state_publishers': self._state_sub.get_publisher_count(),
+            'command_subscribers': self._command_pub.get_subscription_count()})
 
     def _on_reset(self, request, response):
         try:
@@ -121,7 +148,7 @@ class ControllerNode(Node):
             response.success, response.message = False, str(error)
             return response
         response.success = True
-        response.message = f'{self._method}, gains {list(self._gains)}, {TAG_PREFIX}{self.label}'
+        response.message = f'{self._method}, gains {list(self._gains)}, commands tagged {self.tag}'
         return response
 
     def _on_state(self, msg):
@@ -129,15 +156,18 @@ class ControllerNode(Node):
         indices = self._indices.get(key)
         if indices is None:
             try:
-                indices = self._indices[key] = joint_indices(key, self._joints, self._rotors)
+                indices = joint_indices(key, self._joints, self._rotors)
             except JointNameError as error:
-                self.get_logger().warning(str(error), throttle_duration_sec=1.0)
+                self._refuse(protocol.JOINT_NAMES, msg, str(error))
                 return
+            if len(self._indices) >= ORDERS:  # a driver sends one order; bound the memory
+                self._indices.clear()
+            self._indices[key] = indices
         if len(msg.velocity) != len(msg.name) or len(msg.position) != len(msg.name):
-            self.get_logger().warning('joint state without position and velocity for every '
-                                      'joint', throttle_duration_sec=1.0)
+            self._refuse(protocol.JOINT_NAMES, msg, 'a joint state without position and '
+                         'velocity for every joint')
             return
-        ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        ns = stamp_ns(msg.header.stamp)
         if self._t0 is None:
             self._t0 = ns
         t = (ns - self._t0) / 1e9
@@ -145,15 +175,31 @@ class ControllerNode(Node):
         try:
             tau = self._law.torque(t, x)
         except (ArithmeticError, ValueError) as error:
-            self.get_logger().error(f'no command at t = {t:.6g} s: {error}',
-                                    throttle_duration_sec=1.0)
+            self._refuse(protocol.REFUSED, msg, f'the law failed at t = {t:.6g} s: {error}')
             return
         if not all(math.isfinite(v) for v in tau):
-            self.get_logger().error(f'the law gave non-finite torques {tau} at t = '
-                                    f'{t:.6g} s: not sent', throttle_duration_sec=1.0)
+            self._refuse(protocol.REFUSED, msg, torque_reason(tau), tau)
             return
         self._command.data = list(tau)
         self._command_pub.publish(self._command)
+
+    def _refuse(self, event, msg, reason, torque=None):
+        """No command for `msg`: say why in a status (at once, then at most every REPORT_S)."""
+        now = time.monotonic()
+        if now - self._reported.get(event, -math.inf) < REPORT_S:
+            return
+        self._reported[event] = now
+        self.get_logger().error(f'no command for the state stamped {stamp_ns(msg.header.stamp)} '
+                                f'ns: {reason}')
+        self._publish_status(ERROR, reason, {
+            'event': event, 'tag': self.tag, 'stamp_ns': stamp_ns(msg.header.stamp),
+            'reason': reason, 'torque': 'null' if torque is None else list(torque)})
+
+    def _publish_status(self, level, message, values):
+        """A `fjr/controller` status (fjr_sim.protocol)."""
+        self._diag_pub.publish(status_array(self.get_clock().now().to_msg(),
+                                            protocol.CONTROLLER_STATUS, level, message,
+                                            'fjr_controller', values))
 
 
 def main(args=None):

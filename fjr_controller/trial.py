@@ -135,7 +135,7 @@ def simulate(setup):
         tau = torque(t, seen)
         commands.append(tau)
         if not all(math.isfinite(v) for v in tau):
-            reason = _torque_reason(tau)
+            reason = torque_reason(tau)
             break
         if k < setup.steps:
             plant.step(tau)
@@ -144,7 +144,8 @@ def simulate(setup):
     return Samples(np.array(states), np.array(commands), reason, np.array(measured))
 
 
-def _torque_reason(tau):
+def torque_reason(tau):
+    """Why a command is not one: its non-finite torques."""
     return f'the commanded torque is not finite ({", ".join(repr(float(v)) for v in tau)})'
 
 
@@ -195,7 +196,7 @@ def simulate_fast(setup):
         reason = runaway_reason(states[k].tolist(), spec, state_names(n))
     elif kind == 'command':
         states, seen, taus = states[:k + 1], seen[:k + 1], taus[:k + 1]
-        reason = _torque_reason(taus[k])
+        reason = torque_reason(taus[k])
     else:
         states, seen, taus = states[:samples], seen[:samples], taus[:samples]
     if reason:

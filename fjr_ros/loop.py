@@ -43,10 +43,11 @@ class SubscriptionLoop:
         self._thread = None
 
     def subscribe(self, kind, topic, callback, qos, raw=False):
-        """Subscribe `callback` to `topic`; call before start()."""
+        """Subscribe `callback` to `topic`; call before start(). Returns the Subscription."""
         subscription = self._node.create_subscription(
             kind, topic, callback, qos, callback_group=self._group, raw=raw)
         self._entries.append((subscription, callback))
+        return subscription
 
     def start(self):
         """Serve the subscriptions from now on."""

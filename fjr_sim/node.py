@@ -14,29 +14,36 @@ The arm it simulates is `robot.*` with `plant_error.*` applied.
 
 Lockstep (default): `~/start` publishes the state at t = 0; each valid command answering the last
 state is held, clipped to the motor band, over one control period and the next state published,
-until the path's last sample has been answered or the state runs away. Free-running (demos): a
-wall-clock timer steps the plant holding the last command. Parameter changes take effect at
-`~/reset`. With `command_source` set (the supervisor sets the controller's tag), a command of any
-other tag is never integrated: it is counted and its publishers named in `/diagnostics`.
+until the path's last sample has been answered or the state runs away. `~/start` refuses until
+the command subscription and the state publisher have matched endpoints (a state published
+before would be lost). Free-running (demos): a wall-clock timer steps the plant holding the last
+command. Parameter changes take effect at `~/reset`.
+
+What the plant did is reported as structured statuses on /diagnostics (fjr_sim.protocol): at
+each start what it applied, at each end how the trial ended. Nothing but the supervisor's own
+calls may change a trial: a parameter change, a `~/reset` or a `~/start` while a trial runs ends
+it at once as `interfered` (the change is refused); so does a command not tagged
+`command_source` (the controller's tag, set by the supervisor), which is never integrated.
 """
 
 import math
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Point
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
     ParameterDescriptor,
     ParameterType,
+    SetParametersResult,
 )
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, Header, String
+from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -55,6 +62,8 @@ from fjr_ros.parameters import (
 )
 from fjr_ros.qos import LATCHED, RELIABLE
 from fjr_ros.stamps import stamp_of
+from fjr_ros.status import ERROR, OK, WARN, status_array
+from fjr_sim import protocol
 from fjr_sim import robot as robots
 from fjr_sim.arm import param_layout
 from fjr_sim.clock import sample_count
@@ -116,7 +125,8 @@ class PlantNode(Node):
                         "the controller's <node name>#<instance>; a command from any other "
                         'publisher is counted and named in /diagnostics; empty: accept any'))
         accept_integers_for_doubles(self)
-        self.add_on_set_parameters_callback(refusing_invalid(self._settings))
+        self._validate = refusing_invalid(self._settings)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         self._state_pub = self.create_publisher(JointState, STATE_TOPIC, RELIABLE)
         self._true_pub = self.create_publisher(JointState, TRUE_STATE_TOPIC, RELIABLE)
         self._clock_pub = self.create_publisher(ClockMsg, CLOCK_TOPIC, RELIABLE)
@@ -127,7 +137,8 @@ class PlantNode(Node):
         self._tip_markers_pub = self.create_publisher(MarkerArray, TIP_MARKERS_TOPIC, RELIABLE)
         self._tip_marker = marker(TIP)
         self._loop = SubscriptionLoop(self)
-        self._loop.subscribe(Float64MultiArray, COMMAND_TOPIC, self._on_command, RELIABLE)
+        self._command_sub = self._loop.subscribe(Float64MultiArray, COMMAND_TOPIC,
+                                                 self._on_command, RELIABLE)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_service(Trigger, '~/start', self._on_start)
         self.create_service(Trigger, '~/stop', self._on_stop)
@@ -137,6 +148,7 @@ class PlantNode(Node):
         self._step_timer = None
         self._run_id = 0
         self._running = False
+        self._resets = 0  # ~/reset calls since the last start
         self._rejected = 0
         self._message = JointState()
         self._true_message = JointState()
@@ -176,6 +188,17 @@ class PlantNode(Node):
         return (sections, float(value('payload')), tuple(initial), mode,
                 value('command_timeout'), value('clock_steps'), value('command_source'))
 
+    def _on_set_parameters(self, parameters):
+        """Refuse invalid values; during a trial refuse any change and end it as interfered."""
+        if self._running:
+            names = ', '.join(p.name for p in parameters)
+            with self._loop.lock:
+                if self._running:
+                    self._interfered(f'a parameter change ({names}) during run {self._run_id}')
+            return SetParametersResult(
+                successful=False, reason=f'a trial is running: {names} may change between trials')
+        return self._validate(parameters)
+
     # Services ------------------------------------------------------------------------------
 
     def _reset(self):
@@ -190,6 +213,7 @@ class PlantNode(Node):
         self._source = source
         self._foreign = 0  # commands not tagged `source` since the reset
         self._foreign_names = set()
+        self._digest = protocol.settings_digest(sections)
         self._next_lookup = 0.0  # monotonic time of the next graph lookup of their publishers
         self._clock_published_at = None  # step of the last /clock sent
         self._period_ns = period_ns
@@ -218,6 +242,9 @@ class PlantNode(Node):
     def _on_reset(self, request, response):
         try:
             with self._loop.lock:
+                if self._running:
+                    self._interfered(f'a ~/reset call during run {self._run_id}')
+                self._resets += 1
                 self._reset()
         except (ConfigError, PathError) as error:
             response.success, response.message = False, str(error)
@@ -231,12 +258,24 @@ class PlantNode(Node):
 
     def _start(self, response):
         if self._running:
-            response.success, response.message = False, 'a trial is already running'
+            self._interfered(f'a ~/start call during run {self._run_id}')
+            response.success = False
+            response.message = 'a trial was running: it ended as interfered'
+            return response
+        unmatched = self._unmatched()
+        if unmatched:
+            response.success, response.message = False, f'not ready: {unmatched}'
             return response
         self._run_id += 1
         self._running = True
         self._last_progress = time.monotonic()
         response.success, response.message = True, f'run {self._run_id}'
+        self._publish_status(OK, 'trial started', {
+            'event': protocol.START, 'run': self._run_id, 'payload_kg': self._payload,
+            'initial_state': list(self._plant.state), 'mode': self._mode,
+            'command_source': self._source, 'settings': self._digest, 'resets': self._resets})
+        self._resets = 0
+        self.get_logger().info(f'run {self._run_id} started: payload {self._payload:g} kg')
         if self._mode == 'free_running':
             self._command = (0.0,) * self._plant.n
             self._step_timer = self.create_timer(self._period_ns / 1e9, self._on_tick,
@@ -244,14 +283,25 @@ class PlantNode(Node):
         self._publish_state()
         detail = self._plant.runaway()
         if detail:
-            self._finish(divergence_reason(0.0, detail), DiagnosticStatus.ERROR)
+            self._finish(divergence_reason(0.0, detail), ERROR, protocol.DIVERGED)
         return response
+
+    def _unmatched(self):
+        """What a lockstep start still waits for: '' once both topics have matched endpoints."""
+        if self._mode != 'lockstep':
+            return ''
+        missing = []
+        if self._command_sub.get_publisher_count() == 0:
+            missing.append(f'no publisher of {COMMAND_TOPIC} is matched yet')
+        if self._state_pub.get_subscription_count() == 0:
+            missing.append(f'no subscriber of {STATE_TOPIC} is matched yet')
+        return '; '.join(missing)
 
     def _on_stop(self, request, response):
         with self._loop.lock:
             was_running = self._running
             if was_running:
-                self._finish('stopped by ~/stop', DiagnosticStatus.WARN)
+                self._finish('stopped by ~/stop', WARN, protocol.STOPPED)
         response.success = True
         response.message = 'stopped' if was_running else 'no trial was running'
         return response
@@ -260,6 +310,9 @@ class PlantNode(Node):
 
     def _on_command(self, msg):
         if self._source and not self._from_source(msg):
+            if self._running:
+                self._interfered(f'{self._foreign} command(s) on {COMMAND_TOPIC} not tagged '
+                                 f'{self._source!r} during run {self._run_id}')
             return
         data = msg.data
         n = self._plant.n
@@ -276,7 +329,7 @@ class PlantNode(Node):
             return
         self._last_progress = time.monotonic()
         if self._plant.steps >= self._steps_total:
-            self._finish('trial finished', DiagnosticStatus.OK)
+            self._finish('trial finished', OK, protocol.FINISHED)
             return
         self._step(tuple(data))
 
@@ -318,7 +371,7 @@ class PlantNode(Node):
         detail = self._plant.runaway()
         if detail:
             self._finish(divergence_reason(self._plant.steps * self._period_ns / 1e9, detail),
-                         DiagnosticStatus.ERROR)
+                         ERROR, protocol.DIVERGED)
 
     def _check_timeout(self):
         with self._loop.lock:
@@ -327,7 +380,7 @@ class PlantNode(Node):
             waited = time.monotonic() - self._last_progress
             if waited > self._timeout:
                 self._finish(f'no valid command answered step {self._plant.steps} within '
-                             f'{self._timeout:g} s', DiagnosticStatus.ERROR)
+                             f'{self._timeout:g} s', ERROR, protocol.TIMEOUT)
 
     def _publish_state(self):
         """The measured state on /joint_states, the true one (unless the same), /clock if due.
@@ -369,29 +422,35 @@ class PlantNode(Node):
         p.x, p.y, p.z = self._tip(self._plant.state[self._q]).tolist()
         self._tip_markers_pub.publish(MarkerArray(markers=[m]))
 
-    def _finish(self, message, level):
+    def _interfered(self, what):
+        """End the running trial at once: another node acted on it (`what` it did)."""
+        self._finish(f'interfered: {what}', ERROR, protocol.INTERFERED, what)
+
+    def _finish(self, message, level, end, interference=''):
         self._running = False
         self._stop_timer()
         if self._clock_published_at != self._plant.steps:
             self._publish_clock()  # sim time ends at the trial's last state
             self._publish_tip()
-        stamp = stamp_of(self._plant.steps * self._period_ns)
-        values = {'run': self._run_id, 'steps': self._plant.steps,
-                  'sim_time_s': self._plant.steps * self._period_ns / 1e9,
-                  'rejected_commands': self._rejected, 'payload_kg': self._payload,
-                  'command_source': self._source, 'foreign_commands': self._foreign,
-                  'foreign_publishers': ', '.join(sorted(self._foreign_names))}
-        status = DiagnosticStatus(
-            level=level, name='fjr/plant', message=message, hardware_id='fjr_sim',
-            values=[KeyValue(key=k, value=v if isinstance(v, str) else repr(v))
-                    for k, v in values.items()])
-        self._diag_pub.publish(DiagnosticArray(header=Header(stamp=stamp), status=[status]))
+        self._publish_status(level, message, {
+            'event': protocol.END, 'run': self._run_id, 'end': end, 'steps': self._plant.steps,
+            'sim_time_s': self._plant.steps * self._period_ns / 1e9,
+            'rejected_commands': self._rejected, 'payload_kg': self._payload,
+            'command_source': self._source, 'foreign_commands': self._foreign,
+            'foreign_publishers': ', '.join(sorted(self._foreign_names)),
+            'interference': interference})
         text = f'run {self._run_id}: {message} after {self._plant.steps} steps'
         # One call site per severity: rclpy refuses a call site whose severity changes.
-        if level == DiagnosticStatus.OK:
+        if level == OK:
             self.get_logger().info(text)
         else:
             self.get_logger().warning(text)
+
+    def _publish_status(self, level, message, values):
+        """A `fjr/plant` status (fjr_sim.protocol) stamped with the plant's time."""
+        stamp = stamp_of(self._plant.steps * self._period_ns)
+        self._diag_pub.publish(status_array(stamp, protocol.PLANT_STATUS, level, message,
+                                            'fjr_sim', values))
 
     def _stop_timer(self):
         if self._step_timer is not None:

@@ -529,6 +529,18 @@ class Probe:
         response = self.call(Trigger, name, timeout=timeout)
         return response.success, response.message
 
+    def start_plant(self, node='plant', timeout=30.0):
+        """`~/start` of the plant, again while it is not ready (endpoints not matched yet).
+
+        (success, message) of the last call.
+        """
+        deadline = time.monotonic() + timeout
+        while True:
+            ok, message = self.trigger(f'/{node}/start')
+            if ok or not message.startswith('not ready') or time.monotonic() > deadline:
+                return ok, message
+            self.spin_for(0.02)
+
     def set_parameters(self, node, parameters):
         """rcl_interfaces SetParameters on `/<node>/set_parameters`: one result per parameter.
 
@@ -572,11 +584,17 @@ def stamp_ns(stamp):
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
-def plant_end(diagnostics, run_id):
-    """The plant's end-of-trial (DiagnosticStatus, its values) of run `run_id`, or None."""
+def plant_status(diagnostics, run_id, event):
+    """The plant's `event` status (DiagnosticStatus, its values) of run `run_id`, or None."""
     for array in diagnostics:
         for status in array.status:
             values = {kv.key: kv.value for kv in status.values}
-            if status.name == 'fjr/plant' and values.get('run') == repr(run_id):
+            if (status.name == 'fjr/plant' and values.get('run') == repr(run_id)
+                    and values.get('event') == event):
                 return status, values
     return None
+
+
+def plant_end(diagnostics, run_id):
+    """The plant's end-of-trial (DiagnosticStatus, its values) of run `run_id`, or None."""
+    return plant_status(diagnostics, run_id, 'end')

@@ -206,8 +206,7 @@ def test_a_node_killed_or_stopped_mid_trial_ends_the_study(study, name, signum, 
     trial; the other node is never blamed. A stopped node counts after STOPPED_S (1 s).
     """
     study.launch()
-    study.wait_for('run 1: trial finished')
-    time.sleep(0.2)  # into trial 1: parameters, resets, then 1000 lockstep steps (~0.5 s)
+    study.wait_for('run 2 started')  # trial 1: 1000 lockstep steps (about 0.5 s) follow
     pid = study.child(name)
     os.kill(pid, signum)
     code, seconds = study.finish(time.monotonic())
@@ -233,8 +232,7 @@ def test_a_node_killed_or_stopped_mid_trial_ends_the_study(study, name, signum, 
 def test_a_signal_to_the_launcher_stops_every_process(study, signum, pytestconfig):
     """Exit 128 + signal within 5 s; the supervisor names the trial it interrupted."""
     launcher = study.launch()
-    study.wait_for('run 1: trial finished')
-    time.sleep(0.2)
+    study.wait_for('run 2 started')
     launcher.send_signal(signum)
     code, seconds = study.finish(time.monotonic())
     note(pytestconfig, f'{signum.name} to the launcher', code, seconds)
@@ -264,9 +262,7 @@ def test_a_stopped_node_ends_the_study_run_without_the_launcher(ros_workspace, f
     try:
         dlcc = nodes.start('dlcc', f'bags:={tmp_path / "bags"}', f'out:={tmp_path / "out"}',
                            'progress:=false', params_file=config)
-        assert started['plant'].wait_for_output('run 1: trial finished', STUDY_S), (
-            dlcc.output())
-        time.sleep(0.2)
+        assert started['plant'].wait_for_output('run 2 started', STUDY_S), dlcc.output()
         os.kill(started[name].pid, signal.SIGSTOP)
         start = time.monotonic()
         code = dlcc.popen.wait(STUDY_S)

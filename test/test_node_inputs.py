@@ -1,21 +1,24 @@
 """What the nodes accept: tagged commands only (when told), integer values for floats, ~/stop.
 
 The tag check: decode_command against rclpy's serialization; the plant (an executable, started
-as in test_nodes) integrating only commands of its `command_source` tag, counting and naming
-the others in its end-of-trial /diagnostics; the controller's tag in its commands and in its
-~/reset answer. Integer parameters: a params file with `m1: 1` (rclpy types it integer) gives
-the nodes the floats fjr_sim.params gives the pure tools. Reference for the plant's steps:
-fjr_sim.plant.Plant from the same state.
+as in test_nodes) integrating only commands of its `command_source` tag and ending a trial as
+interfered at the first other one, counted and its publishers named in its end status; the
+controller's tag in its commands and in its reset status (fjr_sim.protocol). Integer
+parameters: a params file with `m1: 1` (rclpy types it integer) gives the nodes the floats
+fjr_sim.params gives the pure tools. Reference for the plant's steps: fjr_sim.plant.Plant from
+the same state.
 """
 
 from pathlib import Path
 import re
 
 from diagnostic_msgs.msg import DiagnosticArray
+import pytest
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from test_nodes import (
+    controller_statuses,
     plant_end,
     plant_started_alone,
     run_id_of,
@@ -24,15 +27,14 @@ from test_nodes import (
 )
 import yaml
 
-from fjr_controller.node import tag_of
 from fjr_controller.trial import setup_trial
 from fjr_dlcc.cdr import decode_command
 from fjr_sim.plant import Plant
 from fjr_sim.topics import COMMAND_TOPIC, STATE_TOPIC
 
 PAPER_YAML = Path(__file__).resolve().parent.parent / 'config' / 'paper.yaml'
-TAG = '/controller#0123abcd'
-TAG_PATTERN = re.compile(r'^/controller#[0-9a-f]{8}$')
+TAG = '/controller#0123abcd.0'
+TAG_PATTERN = re.compile(r'^/controller#[0-9a-f]{8}\.(\d+)$')
 
 
 def command(data, tag=None):
@@ -50,23 +52,18 @@ def test_decode_command_gives_the_tag_and_the_data():
         assert decode_command(serialize_message(msg)) == (tag, tuple(msg.data))
 
 
-def test_tag_of_a_reset_answer():
-    assert tag_of(f'link_fl, gains [1.0, 2.0], commands tagged {TAG}') == TAG
-    assert tag_of('link_fl, gains [1.0, 2.0]') == ''
+@pytest.mark.parametrize('foreign', [None, '/controller#ffffffff.0', '/controller#0123abcd.1',
+                                     '/teleop#1'])
+def test_a_command_of_another_source_ends_the_trial_as_interfered(ros_nodes, ros_probe,
+                                                                  paper_config, foreign):
+    """A tagged command steps the plant; one untagged or of another tag ends the trial at once.
 
-
-def test_the_plant_integrates_only_commands_of_its_command_source(ros_nodes, ros_probe,
-                                                                  paper_config):
-    """Untagged and other-tag commands: not stepped, counted, their publisher named."""
+    Another generation of the same controller instance (a reset by another node) is another
+    source too. Its end status says interfered, counts the command and names its sender.
+    """
     probe = ros_probe
     plant, states, diagnostics, publisher, message = plant_started_alone(
         ros_nodes, probe, f'command_source:={TAG}')
-    for msg in (command([0.05, -0.02]), command([0.05, -0.02], '/controller#ffffffff'),
-                command([0.05, -0.02], '/teleop#1')):
-        publisher.publish(msg)
-    assert plant.wait_for_output(f"not tagged '{TAG}'", 10), plant.output()
-    probe.spin_for(1.0)
-    assert len(states) == 1, 'a command of another tag advanced the plant'
     publisher.publish(command([0.05, -0.02], TAG))
     assert probe.spin_until(lambda: len(states) == 2), 'the tagged command was not answered'
     c = paper_config
@@ -74,31 +71,52 @@ def test_the_plant_integrates_only_commands_of_its_command_source(ros_nodes, ros
                       states_of(states)[0])
     reference.step((0.05, -0.02))
     assert states_of(states)[1] == reference.state
-    assert probe.trigger('/plant/stop') == (True, 'stopped')
-    assert probe.spin_until(lambda: plant_end(diagnostics, run_id_of(message)) is not None)
+    publisher.publish(command([0.05, -0.02], foreign))
+    assert probe.spin_until(lambda: plant_end(diagnostics, run_id_of(message)) is not None, 10)
     _, values = plant_end(diagnostics, run_id_of(message))
-    assert values['command_source'] == TAG and values['foreign_commands'] == '3'
-    assert values['foreign_publishers'] == ('/controller (another instance), /fjr_test_probe, '
-                                            '/teleop')
+    assert values['end'] == 'interfered' and values['foreign_commands'] == '1', values
+    assert f"not tagged '{TAG}'" in values['interference']
+    node = (foreign or '').partition('#')[0]
+    named = {'': '/fjr_test_probe', '/controller': '/controller (another instance), '
+             '/fjr_test_probe', '/teleop': '/fjr_test_probe, /teleop'}[node]
+    assert values['foreign_publishers'] == named
     assert values['steps'] == '1' and values['rejected_commands'] == '0'
+    probe.spin_for(0.2)
+    assert len(states) == 2, 'a command of another source advanced the plant'
     assert plant.alive()
 
 
-def test_the_controller_tags_its_commands_and_names_the_tag_at_reset(ros_nodes, ros_probe,
-                                                                     paper_config):
-    """Every command carries /controller#<8 hex digits>, the tag ~/reset answers with."""
+def test_the_controller_tags_its_commands_and_reports_the_tag_at_reset(ros_nodes, ros_probe,
+                                                                       paper_config):
+    """Every command carries /controller#<8 hex digits>.<generation>, its reset status's tag.
+
+    Each reset counts a generation up; the status reports what the law was built with.
+    """
     plant = ros_nodes.start('plant')
     ros_nodes.start('controller')
     probe = ros_probe
     _, commands = probe.collect(COMMAND_TOPIC, Float64MultiArray)
     _, diagnostics = probe.collect('/diagnostics', DiagnosticArray)
     wait_for_plant_and_controller(probe)
-    ok, answer = probe.trigger('/controller/reset')
-    tag = tag_of(answer)
-    assert ok and TAG_PATTERN.match(tag), answer
+    generations = []
+    for _ in range(2):
+        seen = len(controller_statuses(diagnostics, 'reset'))
+        assert probe.trigger('/controller/reset')[0]
+        assert probe.spin_until(lambda n=seen: len(controller_statuses(diagnostics,
+                                                                       'reset')) > n)
+        values = controller_statuses(diagnostics, 'reset')[-1]
+        match = TAG_PATTERN.match(values['tag'])
+        assert match and values['generation'] == match.group(1), values
+        generations.append(int(values['generation']))
+    assert generations[1] == generations[0] + 1
+    assert values['method'] == 'link_fl' and values['payload_kg'] == '0.0'
+    assert values['gains'] == '[10000.0, 4000.0, 600.0, 40.0]'
+    assert values['rotor_joints'] == '["joint1_rotor", "joint2_rotor"]'
+    assert int(values['state_publishers']) >= 1 and int(values['command_subscribers']) >= 1
+    tag = values['tag']
     assert probe.set_parameters('plant', {'command_source': tag})[0].successful
     assert probe.trigger('/plant/reset')[0]
-    ok, message = probe.trigger('/plant/start')
+    ok, message = probe.start_plant()
     assert ok, message
     assert probe.spin_until(lambda: plant_end(diagnostics, run_id_of(message)) is not None, 120)
     _, values = plant_end(diagnostics, run_id_of(message))
@@ -141,8 +159,9 @@ def test_the_plant_survives_ends_of_trial_at_info_then_warning_level(ros_nodes, 
     """Finished (logged at info), timed out and stopped (warning), finished again.
 
     rclpy refuses a logging call site whose severity changes; the plant's one call site for
-    both killed it at its first warning-level end after an info-level one. The controller's
-    commands are ignored (another command_source) to time a trial out or stop it mid-way.
+    both killed it at its first warning-level end after an info-level one. The controller is
+    told rotor names the plant does not publish, so that it sends nothing, to time a trial out
+    or stop it mid-way; each end status says how the trial ended.
     """
     plant = ros_nodes.start('plant', 'path.duration:=0.05', 'command_timeout:=0.5')
     ros_nodes.start('controller', 'path.duration:=0.05')
@@ -150,18 +169,22 @@ def test_the_plant_survives_ends_of_trial_at_info_then_warning_level(ros_nodes, 
     _, diagnostics = probe.collect('/diagnostics', DiagnosticArray)
     wait_for_plant_and_controller(probe)
     ends = []
-    for source, stop in (('', False), (TAG, False), (TAG, True), ('', False)):
-        assert probe.set_parameters('plant', {'command_source': source})[0].successful
+    published = ['joint1_rotor', 'joint2_rotor']
+    for rotors, stop in ((published, False), (['a', 'b'], False), (['a', 'b'], True),
+                         (published, False)):
+        assert probe.set_parameters('controller', {'rotor_joints': rotors})[0].successful
         assert probe.trigger('/controller/reset')[0] and probe.trigger('/plant/reset')[0]
-        ok, message = probe.trigger('/plant/start')
+        ok, message = probe.start_plant()
         assert ok, message
         run = run_id_of(message)
         if stop:
             assert probe.trigger('/plant/stop') == (True, 'stopped')
         assert probe.spin_until(lambda run=run: plant_end(diagnostics, run) is not None)
-        ends.append(plant_end(diagnostics, run)[0].message)
-    assert ends == ['trial finished', 'no valid command answered step 0 within 0.5 s',
-                    'stopped by ~/stop', 'trial finished']
+        status, values = plant_end(diagnostics, run)
+        ends.append((status.message, values['end']))
+    assert ends == [('trial finished', 'finished'),
+                    ('no valid command answered step 0 within 0.5 s', 'timeout'),
+                    ('stopped by ~/stop', 'stopped'), ('trial finished', 'finished')]
     assert plant.alive(), plant.output()
     assert 'Logger severity cannot be changed' not in plant.output()
 

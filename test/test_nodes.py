@@ -49,6 +49,17 @@ def run_id_of(message):
     return int(message.split()[-1])
 
 
+def controller_statuses(diagnostics, event):
+    """Values of the controller's `event` statuses (fjr_sim.protocol), in order."""
+    out = []
+    for array in diagnostics:
+        for status in array.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if status.name == 'fjr/controller' and values.get('event') == event:
+                out.append(values)
+    return out
+
+
 def wait_for_plant_and_controller(probe):
     """Both nodes up and wired: their topics matched and their services answering."""
     assert probe.wait_for_graph(
@@ -100,7 +111,7 @@ def test_lockstep_trial_over_ros_equals_the_pure_loop(ros_nodes, ros_probe, pape
     assert probe.trigger('/plant/reset')[0]
 
     start = time.monotonic()
-    ok, message = probe.trigger('/plant/start')
+    ok, message = probe.start_plant()
     assert ok, message
     n = setup.steps + 1
     assert probe.spin_until(lambda: plant_end(diagnostics, run_id_of(message)) is not None,
@@ -149,7 +160,7 @@ def test_a_trial_that_starts_past_the_runaway_limits_ends_at_once(ros_nodes, ros
     (result,) = probe.set_parameters('plant', {'initial_state': list(setup.x0)})
     assert result.successful, result.reason
     assert probe.trigger('/controller/reset')[0] and probe.trigger('/plant/reset')[0]
-    ok, message = probe.trigger('/plant/start')
+    ok, message = probe.start_plant()
     assert ok, message
     assert probe.spin_until(lambda: plant_end(diagnostics, run_id_of(message)) is not None, 30)
     probe.spin_for(0.5)
@@ -177,7 +188,7 @@ def test_free_running_mode_steps_on_a_wall_clock_timer(ros_nodes, ros_probe, pyt
     assert result.successful, result.reason
     assert probe.trigger('/controller/reset')[0]
     assert probe.trigger('/plant/reset')[0]
-    ok, message = probe.trigger('/plant/start')
+    ok, message = probe.start_plant()
     assert ok, message
     run = run_id_of(message)
     probe.spin_for(1.0)
@@ -215,7 +226,7 @@ def plant_started_alone(ros_nodes, probe, *parameters):
     assert probe.spin_until(lambda: publisher.get_subscription_count() >= 1
                             and subscription.get_publisher_count() >= 1, 30)
     probe.spin_for(0.5)
-    ok, message = probe.trigger('/plant/start')
+    ok, message = probe.start_plant()
     assert ok, message
     assert probe.spin_until(lambda: len(states) == 1)
     return plant, states, diagnostics, publisher, message

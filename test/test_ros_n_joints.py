@@ -79,7 +79,7 @@ def test_a_three_joint_trial_over_ros_equals_the_pure_loops(ros_nodes, ros_probe
     assert result.successful, result.reason
     assert probe.trigger('/controller/reset')[0]
     assert probe.trigger('/plant/reset')[0]
-    ok, message = probe.trigger('/plant/start')
+    ok, message = probe.start_plant()
     assert ok, message
     run = int(message.split()[-1])
     n = setup.steps + 1
