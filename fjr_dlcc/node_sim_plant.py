@@ -131,8 +131,10 @@ class SimulatedPlant:
             interference.insert(0, values.get('interference') or 'another node called ~/stop')
         if interference:
             raise self._interfered(interference, values, ran)
-        if kind in protocol.CARRIED_OUT:
+        if kind == protocol.FINISHED:
             return ran
+        if kind == protocol.DIVERGED:  # the plant's message is the reason, as the pure loop's
+            return ran._replace(reason=end[0].message)
         if kind == protocol.STOPPED and stopped_for[0] == protocol.REFUSED:
             refusal = stopped_for[1]
             reason = divergence_reason(int(refusal['stamp_ns']) / 1e9, refusal['reason'])

@@ -33,7 +33,6 @@ START, END, RESET, REFUSED, JOINT_NAMES = 'start', 'end', 'reset', 'refused', 'j
 FINISHED, DIVERGED = 'finished', 'diverged'  # carried out
 TIMEOUT, STOPPED, INTERFERED = 'timeout', 'stopped', 'interfered'  # not carried out
 ENDS = (FINISHED, DIVERGED, TIMEOUT, STOPPED, INTERFERED)
-CARRIED_OUT = (FINISHED, DIVERGED)
 
 
 def text(value):
