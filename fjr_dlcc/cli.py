@@ -15,6 +15,7 @@ from fjr_controller.trial import (
     floats,
 )
 from fjr_dlcc import parallel, study, tradeoffs
+from fjr_sim.compiled import check_cache_dir
 from fjr_sim.params import ConfigError, load_config
 from fjr_sim.path import PathError
 from fjr_sim.truth import draw_config
@@ -89,6 +90,7 @@ def main(argv=None):
     logging.basicConfig(level=logging.INFO, format='%(message)s')
     try:
         config = configure(args)
+        check_cache_dir()  # one clear error, before any worker starts
         executor = parallel.executor(args.workers, args.scheduler)
     except (ConfigError, PathError, OSError, ValueError) as error:
         print(f'error: {error}', file=sys.stderr)

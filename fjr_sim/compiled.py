@@ -22,14 +22,17 @@ The cache ($FJR_CACHE_DIR, else ~/.cache/fjr) runs code, so it is kept as strict
   private copy in the folder, which is loaded and unlinked.
 - A library without a recorded hash, with another hash, or not a regular file is rebuilt, with a
   warning naming it. A new build never writes into an existing file (which a process may have
-  mapped: a truncated mapped file is SIGBUS): it is renamed over the name, the hash first. If
-  the loader still refuses a library, the Function runs in the virtual machine (one warning).
-- Builds happen in `<key>.<pid>@<host>.partial/` (the C text, gcc's temporary files and its
-  output). The compiler runs in its own process group, under `timeout` with PR_SET_PDEATHSIG:
+  mapped: a truncated mapped file is SIGBUS): it is a new file, renamed over the name after its
+  hash. If the loader refuses a verified library (a noexec mount, say), the Function runs in
+  the virtual machine, with one warning.
+- Builds happen in `<key>.<n>.<pid>@<host>.partial/` (the C text, gcc's temporary files and
+  its output). The compiler runs in its own process group, under `timeout` with PR_SET_PDEATHSIG:
   if fjr dies, even by SIGKILL, the compiler and its children are killed; on an exception or
   Ctrl-C they are killed before it propagates. Each call removes the partials of this host's
   dead processes, never a live one's.
 - A failed write or compile (a full disk: ENOSPC) is a CacheError naming the path and the fix.
+
+This relies on Linux: /proc (the loaded copy's path, which processes live) and prctl.
 """
 
 import contextlib
@@ -151,6 +154,19 @@ def compiled(f):
         return _load(fd, folder, stem, data, f)
     finally:
         os.close(fd)
+
+
+def check_cache_dir():
+    """The cache folder, made if missing; CacheError now (not in a first trial) if it is unsafe.
+
+    Nothing to check without a compiler. The study's command line calls it before it starts
+    Dask workers, so that a refusal is one error line, not one per worker.
+    """
+    if compiler() is None:
+        return None
+    folder = cache_dir()
+    os.close(_open_folder(folder))
+    return folder
 
 
 class _UnusableError(Exception):
@@ -288,8 +304,8 @@ def _verified(fd, folder, stem):
         record = _read(fd, folder, f'{library}.sha256')
         if record is None:
             raise _UnusableError(f'{folder / library} has no recorded sha256 (no '
-                                 f'{library}.sha256): fjr did not build it, or its build was '
-                                 'cut short')
+                                 f'{library}.sha256): an older fjr built it, its build was '
+                                 'cut short, or fjr did not build it')
         if record.split()[:1] != [hashlib.sha256(data).hexdigest().encode()]:
             raise _UnusableError(f'{folder / library} does not have the sha256 recorded in '
                                  f'{library}.sha256: damaged, truncated or replaced')

@@ -123,7 +123,8 @@ def test_compiled_libraries_are_cached(tmp_path, monkeypatch):
     first = compiled.compiled(f)
     files = sorted(tmp_path.iterdir())
     second = compiled.compiled(f)
-    assert sorted(tmp_path.iterdir()) == files and len(files) == 1
+    assert sorted(tmp_path.iterdir()) == files  # the library and its sha256
+    assert [p.suffix for p in files] == ['.so', '.sha256']
     assert np.array_equal(np.asarray(first([0.3, 1.0])), np.asarray(second([0.3, 1.0])))
 
 
@@ -136,15 +137,15 @@ def test_paper_study_from_its_urdf(paper_config):
                       'feedforward': 0.6796875}
 
 
-def test_without_a_compiler_functions_run_in_the_virtual_machine(monkeypatch, capsys):
-    """No C compiler: compiled() hands back the Function itself and says so once on stderr."""
+def test_without_a_compiler_functions_run_in_the_virtual_machine(monkeypatch, caplog):
+    """No C compiler: compiled() hands back the Function itself and warns once."""
     monkeypatch.setattr(compiled, 'compiler', lambda: None)
-    monkeypatch.setattr(compiled, '_warned', [])
+    monkeypatch.setattr(compiled, '_warned', set())
     x = ca.SX.sym('x')
     f = ca.Function('fjr_test_vm', [x], [2.0 * x])
     assert compiled.compiled(f) is f
     assert compiled.compiled(f) is f
-    assert capsys.readouterr().err.count('no C compiler') == 1
+    assert caplog.text.count('no C compiler') == 1
 
 
 def test_a_robust_study_of_a_urdf_arm_resumes_and_runs_on_workers(tmp_path):
