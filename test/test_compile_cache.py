@@ -12,6 +12,7 @@ import hashlib
 import logging
 import os
 from pathlib import Path
+import re
 import signal
 import stat
 import subprocess
@@ -113,7 +114,8 @@ def test_a_cache_others_can_write_is_refused_naming_it(cache, tmp_path, mode):
     marker = tmp_path / 'marker'
     plant_library(library(cache, f), f, marker)
     cache.chmod(mode)
-    with pytest.raises(compiled.CacheError, match=f'the folder {cache} is writable by') as e:
+    refusal = re.escape(f'the folder {cache} is writable by')
+    with pytest.raises(compiled.CacheError, match=refusal) as e:
         compiled.compiled(f)
     assert f'chmod go-w {cache}' in str(e.value) and compiled.CACHE_ENV in str(e.value)
     with pytest.raises(compiled.CacheError):
@@ -183,7 +185,7 @@ def test_a_file_of_another_user_is_refused_naming_it(cache, which):
     compiled.compiled(f)
     path = cache if which == 'folder' else cache / f'{compiled.cache_key(f)}{which}'
     os.chown(path, NOBODY, NOBODY)
-    with pytest.raises(compiled.CacheError, match=f'{path} belongs to uid {NOBODY}'):
+    with pytest.raises(compiled.CacheError, match=re.escape(f'{path} belongs to uid {NOBODY}')):
         compiled.compiled(f)
 
 
@@ -193,7 +195,8 @@ def test_a_file_others_can_write_is_refused_naming_it(cache):
     compiled.compiled(f)
     lib = library(cache, f)
     lib.chmod(0o664)
-    with pytest.raises(compiled.CacheError, match=f'{lib} is writable by group') as e:
+    refusal = re.escape(f'{lib} is writable by group')
+    with pytest.raises(compiled.CacheError, match=refusal) as e:
         compiled.compiled(f)
     assert f'rm {lib}' in str(e.value)
 
@@ -343,3 +346,22 @@ def test_a_library_the_loader_refuses_runs_in_the_virtual_machine(cache, monkeyp
     assert caplog.text.count('failed to map segment') == 1
     assert "CasADi's virtual machine" in caplog.text
     assert partials(cache) == []
+
+
+@pytest.mark.parametrize('command', [
+    ['fjr_controller.trial', '--payload', '1.0'],
+    ['fjr_dlcc.study', '--out', 'OUT', '--workers', '2', '--no-progress'],
+])
+def test_the_command_lines_refuse_an_unsafe_cache_with_exit_code_2(cache, tmp_path, command):
+    """A world-writable cache: exit code 2 and the one-line error, no traceback, no output."""
+    cache.mkdir()
+    cache.chmod(0o777)
+    out = tmp_path / 'out'
+    args = ['-m', *[str(out) if a == 'OUT' else a for a in command], '--config',
+            str(REPO / 'config' / 'paper.yaml')]
+    env = {**os.environ, 'PYTHONPATH': str(REPO), compiled.CACHE_ENV: str(cache)}
+    done = subprocess.run([sys.executable, *args], env=env, capture_output=True, text=True,
+                          timeout=DEADLINE_S)
+    assert done.returncode == 2, done.stderr
+    assert f'error: fjr compile cache: the folder {cache} is writable' in done.stderr
+    assert 'Traceback' not in done.stderr and not out.exists()
