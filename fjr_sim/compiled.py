@@ -250,6 +250,8 @@ def _alive(pid):
         status = Path(f'/proc/{pid}/stat').read_text()
     except (FileNotFoundError, ProcessLookupError):
         return False
+    except OSError:  # cannot tell: keep its partials
+        return True
     return status.rpartition(')')[2].split()[0] not in ('Z', 'X')
 
 
@@ -286,12 +288,17 @@ def _read(fd, folder, name):
     except OSError as error:
         why = 'is a symbolic link' if error.errno == errno.ELOOP else f'is unreadable ({error})'
         raise _UnusableError(f'{folder / name} {why}') from error
-    with os.fdopen(file_fd, 'rb') as file:
+    try:
         st = os.fstat(file_fd)
         _check_owner(st, folder / name)
         if not stat.S_ISREG(st.st_mode):
             raise _UnusableError(f'{folder / name} is not a regular file')
-        return file.read()
+        with os.fdopen(file_fd, 'rb', closefd=False) as file:
+            return file.read()
+    except OSError as error:
+        raise _UnusableError(f'{folder / name} is unreadable ({error})') from error
+    finally:
+        os.close(file_fd)
 
 
 def _verified(fd, folder, stem):

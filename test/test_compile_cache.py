@@ -123,24 +123,32 @@ def test_a_cache_others_can_write_is_refused_naming_it(cache, tmp_path, mode):
     assert not marker.exists()
 
 
-@pytest.mark.parametrize('record', ['none', 'clean build'])
-def test_a_planted_library_in_a_private_cache_is_not_loaded(cache, tmp_path, caplog, record):
-    """A planted library (no sha256, or not the recorded one) is rebuilt, never loaded.
+@pytest.mark.parametrize('how', ['no record', 'swapped', 'symlink'])
+def test_a_planted_library_in_a_private_cache_is_not_loaded(cache, tmp_path, caplog, how):
+    """A planted library is rebuilt, never loaded.
 
-    'clean build': a clean build recorded its sha256, then the library was swapped.
+    Planted with no sha256 recorded, swapped in after a clean build recorded one, or as a
+    symbolic link to a library elsewhere.
     """
     f = small_function()
     lib = library(cache, f)
-    if record == 'clean build':
+    if how != 'no record':
         compiled.compiled(f)
     cache.mkdir(mode=0o700, exist_ok=True)
     marker = tmp_path / 'marker'
-    plant_library(lib, f, marker)
+    if how == 'symlink':
+        plant_library(tmp_path / 'elsewhere.so', f, marker)
+        lib.unlink()
+        lib.symlink_to(tmp_path / 'elsewhere.so')
+    else:
+        plant_library(lib, f, marker)
     built = compiled.compiled(f)
     assert not marker.exists()
     assert same_as_vm(built, f)
-    assert f'{lib} has no recorded sha256' in caplog.text if record == 'none' else (
-        f'{lib} does not have the sha256 recorded' in caplog.text)
+    assert {'no record': f'{lib} has no recorded sha256',
+            'swapped': f'{lib} does not have the sha256 recorded',
+            'symlink': f'{lib} is a symbolic link'}[how] in caplog.text
+    assert not lib.is_symlink()
     digest = hashlib.sha256(lib.read_bytes()).hexdigest()  # the rebuilt one, not the planted
     assert Path(f'{lib}.sha256').read_text().split()[0] == digest
     compiled.compiled(f)
