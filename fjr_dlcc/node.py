@@ -129,6 +129,11 @@ class SupervisorNode(Node):
                         'an answer to a request) before the supervisor checks that the plant '
                         'and controller still answer [s], range (0, inf)',
             floating_point_range=[FloatingPointRange(from_value=1e-3, to_value=LARGEST)]))
+        declare(self, 'match_timeout', 30.0, ParameterDescriptor(
+            description='wall time a trial waits for its topics to be matched between the plant, '
+                        'the controller and this node before it counts as not run [s], range '
+                        '(0, inf)',
+            floating_point_range=[FloatingPointRange(from_value=1e-3, to_value=LARGEST)]))
         declare(self, 'progress', True, ParameterDescriptor(
             description='show a progress bar of the trials'))
         accept_integers_for_doubles(self)
@@ -168,10 +173,19 @@ class SupervisorNode(Node):
         """Wall time without progress before the nodes are pinged [s]."""
         return self.get_parameter('stall_timeout').value
 
+    def match_s(self):
+        """Wall time a trial waits for its endpoints to be matched [s]."""
+        return self.get_parameter('match_timeout').value
+
     # Capture (subscription thread; /diagnostics and parameter events: executor thread) -------
 
+    @property
+    def capture(self):
+        """The Capture messages, statuses and parameter events go to (None: dropped)."""
+        return self._capture
+
     def capture_into(self, capture):
-        """Send the trial's messages, statuses and parameter events to `capture` (None: drop)."""
+        """Send the messages, statuses and parameter events to `capture` from now on."""
         self._capture = capture
 
     def _to_capture(self, method, raw):

@@ -45,7 +45,6 @@ from fjr_sim.state import rotor_names
 
 PLANT_SECTIONS = ('robot', 'motor', 'path', 'controller', 'plant', 'plant_error', 'sensing')
 CONTROLLER_SECTIONS = ('robot', 'path', 'controller')
-MATCH_S = 30.0  # wait for the trial's endpoints to be matched [s]
 MATCH_POLL_S = 0.02
 WATCH_S = 0.05  # how often a running trial's progress is looked at [s]
 MESSAGES_S = 5.0  # wait for a trial's last messages after the plant reported its end [s]
@@ -74,9 +73,11 @@ def _digest(config, sections):
 class SimulatedPlant:
     """Runs trials over fjr's plant and controller nodes for `supervisor` (fjr_dlcc.node).
 
-    The supervisor gives its service calls (`calls`, fjr_ros.calls.NodeCalls), installs a
-    Capture as the current one (`capture_into`), checks the graph (`check_graph`,
-    `interference_names`) and says what it is doing (`activity`).
+    The supervisor gives its service calls (`calls`, fjr_ros.calls.NodeCalls), sends what it
+    hears to the Capture given to `capture_into`, checks the graph (`check_graph_now`,
+    `interference_names`) and says what it is doing (`activity`). A Capture is installed from
+    the first trial on without a gap: what another node does between two trials is heard by
+    the next one (a reset or start status, a parameter event), so that it is seen too.
     """
 
     def __init__(self, supervisor):
@@ -88,12 +89,12 @@ class SimulatedPlant:
 
     def run(self, setup, trial_timeout):
         """Ran of one trial of `setup`; TrialError (or a subclass) if it was not carried out."""
-        capture = Capture()
+        capture = self._sup.capture or Capture()
         self._sup.capture_into(capture)
         try:
             return self._run(setup, capture, trial_timeout)
         finally:
-            self._sup.capture_into(None)
+            self._sup.capture_into(Capture())  # the next trial's, from now on
 
     def _run(self, setup, capture, trial_timeout):
         config, payload = setup.config, setup.payload
@@ -117,18 +118,20 @@ class SimulatedPlant:
         asked[names['plant']] = {p.name: p.value for p in plant}
         self._sup.calls.set_atomically('plant', plant, 'plant parameters')
         self._trigger('plant', 'reset', 'plant reset')
-        self._sup.wait_for_capture(not config.sensing.exact, MATCH_S)
+        self._sup.wait_for_capture(not config.sensing.exact, self._sup.match_s())
         run_id, start = self._start(capture, {
             'payload_kg': protocol.text(payload), 'initial_state': protocol.text(list(setup.x0)),
             'mode': 'lockstep', 'command_source': tag,
             'settings': _digest(config, PLANT_SECTIONS)})
-        stopped_for, end = self._watch(capture, run_id, tag, trial_timeout)
+        stopped_for, end = self._watch(capture, run_id, tag, resets, trial_timeout)
         values = end[1]
         kind, steps = values.get('end', ''), int(values.get('steps', '0'))
         ran = self._messages(capture, setup, kind, steps, tag)
         interference = self._interference(capture, setup, ran, values, tag, resets, start, asked)
         if kind == protocol.INTERFERED or (kind == protocol.STOPPED and stopped_for is None):
             interference.insert(0, values.get('interference') or 'another node called ~/stop')
+        elif kind == protocol.STOPPED and stopped_for[0] == protocol.INTERFERED:
+            interference.insert(0, stopped_for[1])
         if interference:
             raise self._interfered(interference, values, ran)
         if kind == protocol.FINISHED:
@@ -166,7 +169,7 @@ class SimulatedPlant:
         Its `reset` status must report `asked` applied (texts); a reset status beyond ours
         (another node's reset) makes the trial interfered.
         """
-        deadline = time.monotonic() + MATCH_S
+        deadline = time.monotonic() + self._sup.match_s()
         resets = 0
         while True:
             self._trigger('controller', 'reset', 'controller reset')
@@ -190,7 +193,7 @@ class SimulatedPlant:
                 return values['tag'], resets
             if time.monotonic() > deadline:
                 raise TrialError(f"the controller's endpoints were not matched within "
-                                 f'{MATCH_S:g} s {self._sup.activity}: '
+                                 f'{self._sup.match_s():g} s {self._sup.activity}: '
                                  f'{values["state_publishers"]} /joint_states publisher(s), '
                                  f'{values["command_subscribers"]} command subscriber(s)')
             time.sleep(MATCH_POLL_S)
@@ -200,7 +203,7 @@ class SimulatedPlant:
 
         Its `start` status must report `asked` (texts) applied.
         """
-        deadline = time.monotonic() + MATCH_S
+        deadline = time.monotonic() + self._sup.match_s()
         while True:
             ok, message = self._sup.calls.trigger('plant', 'start', 'plant start')
             if ok:
@@ -214,6 +217,9 @@ class SimulatedPlant:
                              f's {self._sup.activity} (not an fjr plant?)')
         values = capture.plant_status(protocol.START)[1]
         self._started += 1
+        if len([e for e in capture.plant if e[0] == protocol.START]) > 1:
+            self._trigger('plant', 'stop', 'plant stop')
+            raise InterferedError(f'another node started the plant {self._sup.activity}')
         differences = applied_differences('the plant', asked, values)
         if differences:
             self._trigger('plant', 'stop', 'plant stop')
@@ -223,7 +229,7 @@ class SimulatedPlant:
 
     # -- the run -------------------------------------------------------------------------------
 
-    def _watch(self, capture, run_id, tag, trial_timeout):
+    def _watch(self, capture, run_id, tag, resets, trial_timeout):
         """(why the supervisor stopped it or None, the plant's end (status, values)).
 
         The supervisor stops the plant for a `refused` or `joint_names` status of the
@@ -234,7 +240,7 @@ class SimulatedPlant:
 
         def news():
             return (capture.plant_status(protocol.END, run_id) is not None
-                    or (stopped_for is None and self._problem(capture, tag) is not None))
+                    or (stopped_for is None and self._problem(capture, tag, resets) is not None))
 
         while True:
             capture.wait(news, WATCH_S)
@@ -243,7 +249,7 @@ class SimulatedPlant:
                 return stopped_for, end
             self._sup.check_signals()
             now = time.monotonic()
-            problem = self._problem(capture, tag) if stopped_for is None else None
+            problem = self._problem(capture, tag, resets) if stopped_for is None else None
             if problem is None and stopped_for is None and now - start > trial_timeout:
                 problem = ('timeout', f'the trial took more than trial_timeout = '
                                       f'{trial_timeout:g} s')
@@ -269,13 +275,20 @@ class SimulatedPlant:
                 # Else the plant's command_timeout ends it (a law that sends nothing says why).
                 last_progress = time.monotonic()
 
-    @staticmethod
-    def _problem(capture, tag):
-        """(event, values) of the first `refused` or `joint_names` status of `tag`, or None."""
+    def _problem(self, capture, tag, resets):
+        """Why the run must stop now, or None.
+
+        (event, values) of the controller's first `refused` or `joint_names` status of `tag`;
+        ('interfered', what) for a parameter event no request explains or a reset status
+        beyond the supervisor's `resets`.
+        """
         for kind, _, values in capture.controller:
             if kind in (protocol.REFUSED, protocol.JOINT_NAMES) and values.get('tag') == tag:
                 return kind, values
-        return None
+        if len(capture.controller_statuses(protocol.RESET)) > resets:
+            return protocol.INTERFERED, 'another node reset the controller'
+        changes = unexplained_changes(capture.parameter_events, self._sup.asked)
+        return (protocol.INTERFERED, changes[0]) if changes else None
 
     def _messages(self, capture, setup, kind, steps, tag):
         """Ran of the trial once its states, commands and end /clock have arrived.

@@ -346,7 +346,8 @@ class PlantNode(Node):
             return True
         self._foreign += 1
         controller = self._source.partition('#')[0]
-        if label:
+        if label and label.rpartition('.')[0] != self._source.rpartition('.')[0]:
+            # (the controller itself after a reset by another node is not what to name)
             node = label.partition('#')[0]
             self._foreign_names.add(node if node != controller else f'{node} (another instance)')
         now = time.monotonic()

@@ -350,6 +350,124 @@ def check_interference(study, topic, pytestconfig):
     return custom
 
 
+def prepared(intruder, kind, name):
+    """The intruder's client of service `name`, matched (so that a call lands at once)."""
+    client = intruder._clients[name] = intruder.node.create_client(kind, name)
+    assert intruder.spin_until(client.service_is_ready, STUDY_S), f'no service {name}'
+
+
+def set_parameter(node, name, value):
+    """An intruder action: SetParameters `name` = `value` on `node`; its result."""
+    def act(intruder):
+        (result,) = intruder.set_parameters(node, {name: value})
+        return result.successful, result.reason
+    return act
+
+
+def trigger(service):
+    """An intruder action: call std_srvs/Trigger `service`; (success, message)."""
+    return lambda intruder: intruder.trigger(service)
+
+
+# What another node does to a running trial, and the service it does it through.
+FOREIGN_ACTIONS = {
+    'plant payload 0': (set_parameter('plant', 'payload', 0.0), '/plant/set_parameters'),
+    'controller rotor_joints': (set_parameter('controller', 'rotor_joints', ['a', 'b']),
+                                '/controller/set_parameters'),
+    'plant reset': (trigger('/plant/reset'), '/plant/reset'),
+    'plant start': (trigger('/plant/start'), '/plant/start'),
+    'plant stop': (trigger('/plant/stop'), '/plant/stop'),
+    'controller reset': (trigger('/controller/reset'), '/controller/reset'),
+}
+
+
+@pytest.mark.parametrize('case', FOREIGN_ACTIONS)
+def test_a_foreign_node_acting_on_a_trial_ends_it_as_interfered(study, fault_domain, case,
+                                                                monkeypatch, pytestconfig):
+    """A parameter change, a reset, start or stop by another node mid-trial: never a verdict.
+
+    The trial it lands in (or, on a slow machine, the next one, which hears of it) ends as
+    interfered, recorded without a verdict; the study exits 1 within 5 s, naming /intruder
+    (its client of the service it called is in the graph).
+    """
+    from rcl_interfaces.srv import SetParameters
+    from std_srvs.srv import Trigger
+
+    act, service = FOREIGN_ACTIONS[case]
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    with intruder_node(fault_domain) as intruder:
+        study.launch()
+        prepared(intruder, SetParameters if service.endswith('parameters') else Trigger,
+                 service)
+        study.wait_for('run 2 started')
+        start = time.monotonic()
+        act(intruder)
+        code, seconds = study.finish(start)
+    note(pytestconfig, f'another node: {case}, mid-trial', code, seconds)
+    output = study.output()
+    assert code == 1, output[-3000:]
+    assert seconds < EXIT_S, output[-3000:]
+    assert 'another node (/intruder) interfered during trial' in output, output[-3000:]
+    interfered = {n: c for n, c in kept_recordings(study.bags).items()
+                  if c['outcome'] == 'interfered'}
+    assert len(interfered) == 1, interfered
+    assert_aborted_cleanly(study, interfered=1)
+    report(pytestconfig, f'  ({next(iter(interfered.values()))["interference"]})')
+
+
+def test_a_foreign_clock_ends_the_study_naming_its_publisher(study, fault_domain, monkeypatch,
+                                                            pytestconfig):
+    """Another node publishing /clock mid-study: the study ends, exit 1, /intruder named."""
+    from rosgraph_msgs.msg import Clock
+
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    study.launch()
+    study.wait_for('run 2 started')
+    with intruder_node(fault_domain) as intruder:
+        publisher = intruder.publisher('/clock', Clock)
+        start = time.monotonic()
+        while study.runs[-1].poll() is None and time.monotonic() - start < EXIT_S:
+            publisher.publish(Clock())
+            intruder.spin_for(0.01)
+        code, seconds = study.finish(start)
+    note(pytestconfig, 'a foreign /clock publisher', code, seconds)
+    assert code == 1, study.output()[-3000:]
+    assert seconds < EXIT_S
+    check_interference(study, '/clock', pytestconfig)
+
+
+def test_a_controller_that_hears_no_state_ends_the_study_with_its_cause(
+        ros_workspace, fault_domain, tmp_path, pytestconfig):
+    """A controller whose /joint_states goes elsewhere sends nothing: exit 1, never a verdict.
+
+    The handshake waits match_timeout (here 2 s) for its subscription to match the plant's
+    publisher, then names the cause; no trial is recorded, no summary written.
+    """
+    from ros_fixtures import NodeProcesses
+
+    env = node_env(ros_workspace, fault_domain, tmp_path / 'ros_log')
+    config = write_short_config(tmp_path / 'short.yaml')
+    nodes = NodeProcesses(ros_workspace, env, tmp_path / 'nodes')
+    nodes.start('plant', params_file=config)
+    nodes.start('controller', params_file=config, ros_args=('-r', '/joint_states:=/elsewhere'))
+    try:
+        dlcc = nodes.start('dlcc', f'bags:={tmp_path / "bags"}', f'out:={tmp_path / "out"}',
+                           'progress:=false', 'match_timeout:=2.0', params_file=config)
+        start = time.monotonic()
+        code = dlcc.popen.wait(STUDY_S)
+        seconds = time.monotonic() - start
+    finally:
+        remaining = nodes.stop_all()
+    note(pytestconfig, 'a controller that hears no state (the whole run)', code, seconds)
+    assert not remaining, remaining
+    output = dlcc.output()
+    assert code == 1, output[-3000:]
+    assert ("the controller's endpoints were not matched within 2 s during trial 0 of link_fl "
+            '(0 kg): 0 /joint_states publisher(s)') in output, output[-3000:]
+    assert not (tmp_path / 'out' / 'summary.json').exists()
+    assert list(kept_recordings(tmp_path / 'bags' / 'fault')) == []
+
+
 def test_a_study_does_not_run_beside_a_foreign_state_publisher(study, fault_domain, monkeypatch,
                                                                pytestconfig):
     """A node publishing on /joint_states before the study starts: refused, named.

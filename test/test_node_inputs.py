@@ -76,9 +76,10 @@ def test_a_command_of_another_source_ends_the_trial_as_interfered(ros_nodes, ros
     _, values = plant_end(diagnostics, run_id_of(message))
     assert values['end'] == 'interfered' and values['foreign_commands'] == '1', values
     assert f"not tagged '{TAG}'" in values['interference']
-    node = (foreign or '').partition('#')[0]
-    named = {'': '/fjr_test_probe', '/controller': '/controller (another instance), '
-             '/fjr_test_probe', '/teleop': '/fjr_test_probe, /teleop'}[node]
+    named = {None: '/fjr_test_probe',  # the probe publishes them all
+             '/controller#ffffffff.0': '/controller (another instance), /fjr_test_probe',
+             '/controller#0123abcd.1': '/fjr_test_probe',  # the source itself, reset since
+             '/teleop#1': '/fjr_test_probe, /teleop'}[foreign]
     assert values['foreign_publishers'] == named
     assert values['steps'] == '1' and values['rejected_commands'] == '0'
     probe.spin_for(0.2)
