@@ -2,7 +2,9 @@
 
 `python -m fjr_dlcc.launch_study` runs once per configuration (module fixture `study_runs`) with
 the colcon-built workspace: a reduced study (two methods, coarse search: a fast check), a study
-whose every trial diverges (the early-end path of the lockstep), a short robust study (the model
+whose every trial diverges (the early-end path of the lockstep), one whose law refuses (its
+non-finite torque reported by the controller, the trial stopped by the supervisor), a short
+robust study (the model
 without the payload, plant error, noise, quantization and delay, two drawn plants), then
 the full default study of config/paper.yaml. The same study runs in this process
 (fjr_dlcc.study.run_and_report) as the reference. Exact equality is expected throughout: both
@@ -67,6 +69,12 @@ STUDY_CHANGES = {
     'diverging': {'plant': {'runaway_speed': 0.05},
                   'study': {'payload_step': 0.5, 'tolerance': 0.25, 'probe_steps': 1,
                             'max_payload': 1.0}},
+    # The law itself refuses (tau overflows: K = 1e-6 N·m/rad, gains of (s + 1e76)^4, an
+    # unloaded start): the controller reports it, the supervisor stops the plant; 2 trials.
+    'refusing': {'robot': {'K': 1e-6},
+                 'controller': {'initial_state': 'rest', 'gains': [1e304, 4e228, 6e152, 4e76]},
+                 'study': {'methods': ['link_fl'], 'payload_step': 0.5, 'tolerance': 0.25,
+                           'probe_steps': 0, 'max_payload': 1.0}},
     # Truth against model over ROS: noise, quantization and delay applied by the plant node,
     # K and Jr drawn per draw (2 draws), the model without the payload; a 2 s path, one method.
     'robust': {'path': {'duration': 2.0},
