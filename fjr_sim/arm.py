@@ -253,7 +253,7 @@ class NumericArm:
         self.arm, self.n = arm, arm.n
         q, dq, ddq, d3q, d4q, p = (s[k] for k in ('q', 'dq', 'ddq', 'd3q', 'd4q', 'p'))
         x, tau = ca.SX.sym('x', 4 * arm.n), ca.SX.sym('tau', arm.n)
-        self._maps = {}  # sample count -> the tip Function mapped over it
+        self._maps = {}  # (function, sample count) -> the Function mapped over it
         self._f = {
             'mass_matrix': ca.Function('mass_matrix', [q, p], [arm.M]),
             'bias': ca.Function('bias', [q, dq, p], [arm.c]),
@@ -292,6 +292,22 @@ class NumericArm:
         """(s, ṡ, s̈) along the jet."""
         return self._call('jet', q, dq, ddq, d3q, d4q, p)
 
+    def inverse_dynamics_jets(self, jets, p):
+        """(s, ṡ, s̈), each k × n, along k jets (k × 5 × n: q, q̇, q̈, q⃛, q⁗): one mapped call."""
+        jets = np.asarray(jets, dtype=float)
+        out = self._mapped('jet', len(jets))(*[jets[:, i, :].T for i in range(5)], p)
+        return tuple(np.asarray(o.full()).T for o in out)
+
+    def _mapped(self, name, count):
+        """Function `name` mapped over `count` columns (kept for a few counts)."""
+        key = (name, count)
+        mapped = self._maps.get(key)
+        if mapped is None:
+            if len(self._maps) >= MAPS_KEPT:  # diverged trials have lengths of their own
+                self._maps.clear()
+            mapped = self._maps[key] = self._f[name].map(count)
+        return mapped
+
     def tip(self, q):
         """Tip frame origin (3) [m] in the base frame."""
         return self._call('tip', q)
@@ -309,12 +325,7 @@ class NumericArm:
         qs = np.asarray(qs, dtype=float)
         if len(qs) == 0:
             return np.zeros((0, 3))
-        mapped = self._maps.get(len(qs))
-        if mapped is None:
-            if len(self._maps) >= MAPS_KEPT:  # diverged trials have lengths of their own
-                self._maps.clear()
-            mapped = self._maps[len(qs)] = self._f['tip'].map(len(qs))
-        return np.asarray(mapped(qs.T).full()).T
+        return np.asarray(self._mapped('tip', len(qs))(qs.T).full()).T
 
 
 @functools.lru_cache(maxsize=16)
