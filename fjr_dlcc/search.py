@@ -25,7 +25,8 @@ def search(evaluate, step, tolerance, max_payload, probe_steps=2):
 
     Trials at 0, step, 2·step, … until one fails (or `max_payload` is passed), then
     `probe_steps` more steps above the failure to detect non-monotonic feasibility, then
-    bisection between the last pass and the first failure until they are ≤ `tolerance` apart.
+    bisection between the last pass and the first failure until they are ≤ `tolerance` apart
+    (or adjacent floating-point numbers, with a note).
     """
     result = SearchResult(0.0, None, None, None)
 
@@ -66,6 +67,12 @@ def search(evaluate, step, tolerance, max_payload, probe_steps=2):
             'the DLCC reported is the threshold below the first failure')
     while hi - lo > tolerance:
         mid = 0.5 * (lo + hi)
+        if not lo < mid < hi:  # study.tolerance below the float spacing (fjr_dlcc.spec refuses)
+            result.notes.append(
+                f'bisection stopped with {lo!r} and {hi!r} kg {hi - lo:.3g} kg apart, more '
+                f'than the tolerance {tolerance:g} kg: no floating-point payload lies between '
+                'them')
+            break
         outcome = run(mid)
         if outcome.passed:
             lo, lo_outcome = mid, outcome

@@ -16,6 +16,9 @@ import yaml
 
 from fjr_controller.spec import ControllerSpec
 from fjr_dlcc.spec import StudySpec
+from fjr_sim.clock import sample_count
+from fjr_sim.limits import MAX_CONFIG_BYTES, MAX_SAMPLES, InputFileError, read_bounded_text
+from fjr_sim.params_yaml import load_yaml
 from fjr_sim.schema import (
     NON_NEGATIVE,
     POSITIVE,
@@ -219,6 +222,10 @@ class PathSpec:
                         ELBOWS)
     singularity_margin: float = number('cartesian: smallest |sin q2| allowed along the path '
                                        '[-]', 0.05, 0.0, 1.0, hi_open=True)
+    max_samples: int = number('most control samples in a trial, path.duration × '
+                              'controller.rate_hz; a longer path is refused before any work '
+                              '(raise it for a longer trial: ~0.3 kB of memory per sample) [-]',
+                              MAX_SAMPLES, 1, 2 ** 63 - 1, integer=True)
 
     def __post_init__(self):
         validate_fields(self, 'path')
@@ -275,6 +282,7 @@ class Config:
 
     def __post_init__(self):
         check_truth(self.robot, self.plant_error, self.robust)
+        sample_count(self.path.duration, self.controller.period_ns, self.path.max_samples)
 
     def to_dict(self):
         """Plain nested dict (lists for tuples), as in the YAML file."""
@@ -379,7 +387,9 @@ def _merge(base, overlay):
 def _parameters(path):
     path = Path(path)
     try:
-        document = yaml.safe_load(path.read_text())
+        document = load_yaml(read_bounded_text(path, MAX_CONFIG_BYTES, 'parameters file'))
+    except InputFileError as error:
+        raise ConfigError(str(error)) from None
     except yaml.YAMLError as error:
         raise ConfigError(f'{path}: not valid YAML: {error}') from error
     if not isinstance(document, dict) or not isinstance(document.get('/**'), dict):

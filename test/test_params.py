@@ -58,6 +58,7 @@ INVALID = {
         # q is for joint paths (this one is cartesian), and must map names to numbers.
         'q': [{'joint1': (0.0,)}, {'joint1': ()}, {'joint1': (NAN,)}, ('a',)],
         'singularity_margin': [-0.01, 1.0, 1.5],
+        'max_samples': [0, -1, 2 ** 63, 1.5],
     },
     'controller': {
         'method': ['pid', 'LINK_FL', ['link_fl']], 'poles': [(NAN,), ('a',), (INF,), ()],
@@ -72,8 +73,11 @@ INVALID = {
     'study': {
         'name': ['', 'a b', 'x/y', '../up'],
         'methods': [(), ('pid',), ('link_fl', 'x'), ('link_fl', 'joint_fl', 'link_fl')],
-        'r_p': [0.0, -0.0079], 'tolerance': [0.0, -0.005], 'payload_step': [0.001, 0.0],
-        'max_payload': [0.1, 0.0], 'probe_steps': [-1, 101, 1.5], 'm_ref': [0.0, -1.0],
+        # A tolerance below 1e-6 kg; a max_payload 1e12 kg: 1024 float spacings there are 0.125 kg
+        # (tolerance 5 g); over 10⁴ payload steps of 0.25 kg.
+        'r_p': [0.0, -0.0079], 'tolerance': [0.0, -0.005, 1e-300, 9.9e-7],
+        'payload_step': [0.001, 0.0], 'max_payload': [0.1, 0.0, 1e12, 2500.25],
+        'probe_steps': [-1, 101, 1.5], 'm_ref': [0.0, -1.0],
     },
     # A relative error of −1 or below would make the true parameter zero or negative.
     'plant_error': {name: [-1.0, -1.5, (0.0, -1.0), ()] for name in UNCERTAIN},

@@ -1,0 +1,37 @@
+"""The YAML reader of fjr's parameters files: numbers as rcl reads them.
+
+PyYAML's safe loader follows YAML 1.1, where a float needs a dot and a signed exponent: it reads
+`1e12`, `1.0e12` and `-2.5E-3` as strings, while rcl (ROS 2's params file parser, which tries
+strtol, then strtod) reads them as doubles; and it reads `1_000`, `1:30` and `0b101` as
+integers, which rcl leaves strings. ParamsLoader is the safe loader with rcl's numbers instead:
+floats with a dot, an exponent or both (YAML 1.2's syntax; `.inf`, `.nan`), integers in
+decimal, `0x` hex or `0`-leading octal. Booleans, null and the rest are the safe loader's.
+"""
+
+import re
+
+import yaml
+
+FLOAT_TAG = 'tag:yaml.org,2002:float'
+INT_TAG = 'tag:yaml.org,2002:int'
+FLOAT = re.compile('^(?:{})$'.format('|'.join((
+    r'[-+]?(?:\.[0-9]+|[0-9]+\.[0-9]*)(?:[eE][-+]?[0-9]+)?',  # a dot: 1.0e12, -2.5E-3, .5, 5.
+    r'[-+]?[0-9]+[eE][-+]?[0-9]+',  # an exponent: 1e12
+    r'[-+]?\.(?:inf|Inf|INF)', r'\.(?:nan|NaN|NAN)'))))
+INT = re.compile(r'^[-+]?(?:0|[1-9][0-9]*|0[0-7]+|0x[0-9a-fA-F]+)$')
+
+
+class ParamsLoader(yaml.SafeLoader):
+    """yaml.SafeLoader with the numbers of rcl's params file parser (`1e12` a float)."""
+
+
+ParamsLoader.yaml_implicit_resolvers = {
+    first: [(tag, regexp) for tag, regexp in resolvers if tag not in (FLOAT_TAG, INT_TAG)]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+ParamsLoader.add_implicit_resolver(INT_TAG, INT, list('-+0123456789'))
+ParamsLoader.add_implicit_resolver(FLOAT_TAG, FLOAT, list('-+0123456789.'))
+
+
+def load_yaml(text):
+    """The YAML document `text` as Python values, numbers read as rcl reads them."""
+    return yaml.load(text, Loader=ParamsLoader)
