@@ -9,7 +9,7 @@ import functools
 import numpy as np
 
 from fjr_sim import robot as robots
-from fjr_sim.clock import sample_count, sample_time
+from fjr_sim.clock import sample_blocks, sample_count, sample_time
 from fjr_sim.path import CartesianPath, JointPath
 
 
@@ -26,16 +26,20 @@ class CachedReference:
     def __init__(self, path, robot, period_ns):
         self.path = path
         self.duration = path.spec.duration
-        count = sample_count(self.duration, period_ns) + 1
-        self.times = np.array([sample_time(k, period_ns) for k in range(count)])  # [s]
-        jets = [path.reference(t) for t in self.times]
-        self.R = np.array([np.concatenate(j) for j in jets]).T  # (5n, N + 1)
-        n = self.R.shape[0] // 5
-        if isinstance(path, CartesianPath):
-            self.tips = np.array([path.tip(t) for t in self.times])
-        else:
-            self.tips = robots.numeric(robot).tips(self.R[:n].T)
-        self._index = {t: k for k, t in enumerate(self.times.tolist())}
+        self.period_ns = period_ns
+        count = sample_count(self.duration, period_ns, path.spec.max_samples) + 1
+        self.times = sample_time(np.arange(count, dtype=float), period_ns)  # [s]
+        n = robots.joint_count(robot)
+        self.R = np.empty((5 * n, count))
+        self.tips = np.zeros((count, 3))  # [m]
+        for start, t in sample_blocks(self.duration, period_ns, path.spec.max_samples):
+            block = slice(start, start + len(t))
+            jets = path.jets(t)
+            self.R[:, block] = jets.reshape(5 * n, len(t))
+            if isinstance(path, CartesianPath):
+                self.tips[block, :2] = np.column_stack(path.tip(t)[:2])
+            else:
+                self.tips[block] = robots.numeric(robot).tips(jets[0].T)
         self._hold = np.concatenate([self.R[:n, -1], np.zeros(4 * n)])
 
     def column(self, t):
@@ -43,8 +47,8 @@ class CachedReference:
 
         Between samples (a controller clocked off the grid) the path is evaluated at t.
         """
-        k = self._index.get(t)
-        if k is not None:
+        k = round(t * 1e9 / self.period_ns)
+        if 0 <= k < len(self.times) and self.times[k] == t:
             return self.R[:, k]
         if t > self.duration:
             return self._hold

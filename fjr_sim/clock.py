@@ -1,5 +1,7 @@
 """Control-sample times in integer nanoseconds, so that every process computes identical floats."""
 
+import numpy as np
+
 from fjr_sim.schema import ConfigError
 
 
@@ -19,5 +21,22 @@ def sample_count(duration, period_ns, max_samples=None):
 
 
 def sample_time(k, period_ns):
-    """Time [s] of control sample k (an integer, or a numpy array of them)."""
+    """Time [s] of control sample k (an integer, or a float array of integers below 2⁵³).
+
+    A float array gives the same times: k·period is rounded once either way.
+    """
     return (k * period_ns) / 1e9
+
+
+BLOCK = 1 << 16  # samples per block of a path's vectorized checks and reference [-]
+
+
+def sample_blocks(duration, period_ns, max_samples):
+    """(first k, times [s]) of the control samples k = 0 … N of `duration` [s], in blocks.
+
+    ConfigError first if N exceeds `max_samples` (path.max_samples): nothing is built then.
+    """
+    stop = sample_count(duration, period_ns, max_samples) + 1
+    for start in range(0, stop, BLOCK):
+        yield start, sample_time(np.arange(start, min(start + BLOCK, stop), dtype=float),
+                                 period_ns)

@@ -2,14 +2,16 @@
 
 `cartesian`: tip polynomials x(t), y(t) of a planar two-joint arm, joints by analytic inverse
 kinematics. `joint`: one polynomial per joint; its desired tip is the forward kinematics of the
-desired joint angles.
+desired joint angles. Both evaluate whole arrays of times at once (`jets`): a path is checked at
+every control sample in blocks of numpy operations, not one sample at a time.
 """
 
-import math
 from typing import NamedTuple
 
-from fjr_sim.clock import sample_count, sample_time
-from fjr_sim.kinematics import KinematicsError, inverse, inverse_jet
+import numpy as np
+
+from fjr_sim.clock import sample_blocks
+from fjr_sim.kinematics import KinematicsError, elbow_cosine, first, inverse_jet, out_of_reach
 
 ORDER = 4  # link_fl needs q⁗_d
 
@@ -38,13 +40,40 @@ def _derivative_coefficients(coefficients, order):
 
 
 def _horner(coefficients, t):
+    """The polynomial at t [s] (a number or an array)."""
     value = 0.0
     for c in reversed(coefficients):
         value = value * t + c
     return value
 
 
-class CartesianPath:
+class _SampledPath:
+    """What both paths share: the reference at one time and the check of every sample."""
+
+    def reference(self, t):
+        """Joint reference at t [s]; raises PathError where the path is refused."""
+        jets = self.jets(np.array([float(t)]))[:, :, 0]
+        return JointReference(*(tuple(order) for order in jets.tolist()))
+
+    def validate(self, period_ns):
+        """Refuse the path at the first control sample of [0, T] where `jets` refuses it.
+
+        Checked in blocks of samples (nothing kept); ConfigError first if the path has more
+        than path.max_samples samples.
+        """
+        for _, t in sample_blocks(self.spec.duration, period_ns, self.spec.max_samples):
+            self.jets(t)
+
+
+def _finite(jets, t, what):
+    """`jets` (5, n, len(t)), or PathError naming the first time t [s] where one is not finite."""
+    k = first(~np.isfinite(jets).all(axis=(0, 1)))
+    if k is not None:
+        raise PathError(f'{what} at t = {t[k]:.6g} s is not finite')
+    return jets
+
+
+class CartesianPath(_SampledPath):
     """The tip path of a PathSpec for a planar two-joint arm with link lengths (l1, l2) [m]."""
 
     def __init__(self, spec, lengths):
@@ -55,58 +84,53 @@ class CartesianPath:
         self._y = _derivative_coefficients(spec.y, ORDER)
 
     def tip(self, t):
-        """Desired tip (x, y, 0) [m] at time t [s]."""
+        """Desired tip (x, y, 0) [m] at time t [s] (x and y arrays for an array t)."""
         return _horner(self._x[0], t), _horner(self._y[0], t), 0.0
 
     def tip_jet(self, t):
         """Jets of the desired tip x and y at t: (value, 1st … 4th derivative) [m, m/s, …]."""
         return (tuple(_horner(c, t) for c in self._x), tuple(_horner(c, t) for c in self._y))
 
-    def reference(self, t):
-        """Joint reference at t [s] by analytic inverse kinematics; raises PathError off reach."""
-        x_jet, y_jet = self.tip_jet(t)
-        try:
-            q1, q2 = inverse_jet(self.l1, self.l2, x_jet, y_jet, self.elbow)
-        except KinematicsError as error:
-            raise PathError(f'desired path at t = {t:.6g} s: {error}') from error
-        return JointReference(*zip(q1, q2))
+    def jets(self, t):
+        """Joint reference (5, 2, len(t)) at the times t [s] (array), by inverse kinematics.
 
-    def validate(self, period_ns):
-        """Refuse a path that leaves the workspace or nears the singularity at any sample.
-
-        Checks every control sample of [0, T]; the error names the first bad time and point.
+        PathError at the first time out of reach, with |sin q2| not above
+        path.singularity_margin, or with a jet that is not finite; it names the time and point.
         """
+        x_jet, y_jet = self.tip_jet(t)
+        x, y = x_jet[0], y_jet[0]
+        cos_q2 = elbow_cosine(self.l1, self.l2, x, y)
+        reachable = np.abs(cos_q2) <= 1.0
+        with np.errstate(invalid='ignore'):  # arccos is nan out of reach, refused below
+            sin_q2 = np.abs(np.sin(np.copysign(np.arccos(cos_q2), self.elbow)))
         margin = self.spec.singularity_margin
-        for k in range(sample_count(self.spec.duration, period_ns) + 1):
-            t = sample_time(k, period_ns)
-            x, y, _ = self.tip(t)
-            try:
-                q2 = inverse(self.l1, self.l2, x, y, self.elbow)[1]
-            except KinematicsError as error:
-                raise PathError(f'desired path at t = {t:.6g} s: {error}') from error
-            if abs(math.sin(q2)) <= margin:
-                raise PathError(
-                    f'desired path at t = {t:.6g} s, point ({x:.6g}, {y:.6g}) m: |sin q2| = '
-                    f'{abs(math.sin(q2)):.4g} is not above path.singularity_margin = {margin:g} '
-                    '(too close to the elbow singularity)')
-            self.reference(t)
+        k = first(~reachable | (sin_q2 <= margin))
+        if k is not None:
+            where = f'desired path at t = {t[k]:.6g} s'
+            if not reachable[k]:
+                raise PathError(f'{where}: {out_of_reach(self.l1, self.l2, x[k], y[k])}')
+            raise PathError(
+                f'{where}, point ({x[k]:.6g}, {y[k]:.6g}) m: |sin q2| = {sin_q2[k]:.4g} is '
+                f'not above path.singularity_margin = {margin:g} (too close to the elbow '
+                'singularity)')
+        try:
+            with np.errstate(over='ignore', invalid='ignore'):  # refused by _finite
+                q1_jet, q2_jet = inverse_jet(self.l1, self.l2, x_jet, y_jet, self.elbow)
+        except KinematicsError as error:
+            raise PathError(f'desired path at t = {t[error.index]:.6g} s: {error}') from error
+        return _finite(np.array([q1_jet, q2_jet]).transpose(1, 0, 2), t,
+                       'the joint reference of the desired path')
 
 
-class JointPath:
+class JointPath(_SampledPath):
     """The joint path of a PathSpec: q_d,i(t) polynomials for the joints `joints`, in order."""
 
     def __init__(self, spec, joints):
         self.spec = spec
         self._q = [_derivative_coefficients(c, ORDER) for c in spec.joint_coefficients(joints)]
 
-    def reference(self, t):
-        """Joint reference at t [s]."""
-        return JointReference(*(tuple(_horner(q[k], t) for q in self._q)
-                                for k in range(ORDER + 1)))
-
-    def validate(self, period_ns):
-        """Refuse a path whose jets are not finite numbers at some control sample of [0, T]."""
-        for k in range(sample_count(self.spec.duration, period_ns) + 1):
-            t = sample_time(k, period_ns)
-            if not all(math.isfinite(v) for jet in self.reference(t) for v in jet):
-                raise PathError(f'desired joint path at t = {t:.6g} s is not finite')
+    def jets(self, t):
+        """Joint reference (5, n, len(t)) at the times t [s] (array); PathError if not finite."""
+        with np.errstate(over='ignore', invalid='ignore'):  # refused by _finite
+            jets = np.array([[_horner(q[k], t) for q in self._q] for k in range(ORDER + 1)])
+        return _finite(jets, t, 'desired joint path')

@@ -1,0 +1,75 @@
+"""How long a path's checks and its cached reference take, for the paper path and long ones.
+
+    .venv/bin/python bench/path_checks.py [--samples 5000 100000 10000000] [--runs 3]
+
+For each preset (config/paper.yaml: a cartesian path; config/puma560.yaml: a joint path) and
+each sample count N, the preset's path is slowed to last N control periods at its rate (every
+coefficient c_i divided by s^i, s = N·period / duration: the same geometric path, so it stays
+valid), then `path.validate` (workspace, singularity and finiteness at every sample) and
+`CachedReference` (the reference arrays a trial consumes) are timed, best of --runs (one run
+above 10⁶ samples). The robot's model is built once before, untimed. Prints the peak resident
+memory of the process at the end.
+"""
+
+import argparse
+from dataclasses import replace
+import functools
+from pathlib import Path
+import resource
+import sys
+import time
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+from fjr_controller.reference import CachedReference, desired_path  # noqa: E402
+from fjr_sim import robot as robots  # noqa: E402
+from fjr_sim.params import load_config  # noqa: E402
+
+PRESETS = ('paper.yaml', 'puma560.yaml')
+
+
+def slowed(spec, scale, samples):
+    """`spec` lasting `scale` times longer along the same geometric path, of `samples` allowed."""
+    def stretch(coefficients):
+        return tuple(c / scale ** i for i, c in enumerate(coefficients))
+    return replace(spec, duration=spec.duration * scale, x=stretch(spec.x), y=stretch(spec.y),
+                   q={joint: stretch(c) for joint, c in spec.q},
+                   max_samples=max(spec.max_samples, samples))
+
+
+def best(f, runs):
+    """Shortest wall time of `runs` calls of f() [s]."""
+    times = []
+    for _ in range(runs):
+        start = time.perf_counter()
+        f()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def main():
+    """Time the checks and the reference of each preset's path at each sample count."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--samples', type=int, nargs='+', default=[5000, 100_000, 10_000_000])
+    parser.add_argument('--runs', type=int, default=3)
+    args = parser.parse_args()
+    for name in PRESETS:
+        config = load_config(REPO / 'config' / name)
+        period = config.controller.period_ns
+        if not config.robot.planar:
+            robots.numeric(config.robot)  # the model, built (or loaded) once, untimed
+        for samples in args.samples:
+            spec = slowed(config.path, samples * period / 1e9 / config.path.duration, samples)
+            path = desired_path(spec, config.robot)
+            runs = args.runs if samples <= 1_000_000 else 1
+            check = best(functools.partial(path.validate, period), runs)
+            build = best(functools.partial(CachedReference, path, config.robot, period), runs)
+            print(f'{name:13} N = {samples:>10,}: validate {check * 1e3:10.1f} ms, '
+                  f'reference {build * 1e3:10.1f} ms', flush=True)
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f'peak resident memory {peak:.0f} MiB')
+
+
+if __name__ == '__main__':
+    main()
