@@ -42,7 +42,7 @@ from fjr_sim.ros_common import (
     refusing_invalid,
     run,
 )
-from fjr_sim.state import JointNameError, joint_indices, state_from_joints
+from fjr_sim.state import JointNameError, JointOrders, state_from_joints
 from fjr_sim.topics import COMMAND_TOPIC, STATE_TOPIC
 
 TAG_PREFIX = 'commands tagged '  # in the ~/reset answer, before the label
@@ -79,7 +79,6 @@ class ControllerNode(Node):
         self._loop = SubscriptionLoop(self)
         self._loop.subscribe(JointState, STATE_TOPIC, self._on_state, RELIABLE)
         self.create_service(Trigger, '~/reset', self._on_reset)
-        self._indices = {}
         self._configure()
         self._loop.start()
         self.get_logger().info(f'controller ready: {self._method}, gains {list(self._gains)}, '
@@ -111,7 +110,7 @@ class ControllerNode(Node):
         dim = self._command.layout.dim[0]
         dim.size = dim.stride = n
         self._n = n
-        self._indices.clear()
+        self._indices = JointOrders(self._joints, self._rotors)  # bounded: ORDERS_KEPT orders
         self._t0 = None
 
     def _on_reset(self, request, response):
@@ -126,14 +125,11 @@ class ControllerNode(Node):
         return response
 
     def _on_state(self, msg):
-        key = tuple(msg.name)
-        indices = self._indices.get(key)
-        if indices is None:
-            try:
-                indices = self._indices[key] = joint_indices(key, self._joints, self._rotors)
-            except JointNameError as error:
-                self.get_logger().warning(str(error), throttle_duration_sec=1.0)
-                return
+        try:
+            indices = self._indices.indices(msg.name)
+        except JointNameError as error:
+            self.get_logger().warning(str(error), throttle_duration_sec=1.0)
+            return
         if len(msg.velocity) != len(msg.name) or len(msg.position) != len(msg.name):
             self.get_logger().warning('joint state without position and velocity for every '
                                       'joint', throttle_duration_sec=1.0)

@@ -81,9 +81,18 @@ class DaskCluster:
 
 
 def executor(workers=None, scheduler=None):
-    """Serial for `workers` == 1 (and no scheduler), else a DaskCluster."""
+    """Serial for `workers` == 1 (and no scheduler), else a DaskCluster.
+
+    Without a scheduler, `workers` is at most cores(): a LocalCluster's workers are processes
+    of this machine, one per core (more only share the cores and each takes ~100 MB).
+    """
     if workers is not None and workers < 1:
         raise ValueError(f'--workers = {workers} must be at least 1')
+    if workers is not None and not scheduler and workers > cores():
+        raise ValueError(
+            f'--workers = {workers} is more than the {cores()} cores this process may use: a '
+            f'local cluster takes at most {cores()} workers (one per core); for more, start a '
+            'Dask cluster and give --scheduler ADDRESS')
     if workers == 1 and not scheduler:
         return Serial()
     return DaskCluster(workers, scheduler)

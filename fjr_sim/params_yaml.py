@@ -35,3 +35,18 @@ ParamsLoader.add_implicit_resolver(FLOAT_TAG, FLOAT, list('-+0123456789.'))
 def load_yaml(text):
     """The YAML document `text` as Python values, numbers read as rcl reads them."""
     return yaml.load(text, Loader=ParamsLoader)
+
+
+class ParamsDumper(yaml.SafeDumper):
+    """yaml.SafeDumper that quotes the strings ParamsLoader (and rcl) would read as numbers."""
+
+
+ParamsDumper.yaml_implicit_resolvers = ParamsLoader.yaml_implicit_resolvers
+
+
+def dump_yaml(data, **options):
+    """`data` as YAML text that load_yaml and rcl read back as `data` (strings like '1e5' quoted).
+
+    `options` are yaml.dump's (sort_keys=False, allow_unicode=True, …).
+    """
+    return yaml.dump(data, Dumper=ParamsDumper, **options)

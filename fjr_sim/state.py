@@ -11,6 +11,8 @@ dth_i      rotor angular speed [rad/s]                           X6, X8
 On /joint_states a link joint is named as in the URDF and its rotor `<joint>_rotor`.
 """
 
+from collections import Counter, OrderedDict
+
 GROUPS = ('q', 'th', 'dq', 'dth')
 ROTOR_SUFFIX = '_rotor'
 
@@ -36,21 +38,62 @@ def joint_state_names(joints):
 
 
 class JointNameError(KeyError):
-    """A joint the state needs is missing from a joint-state message."""
+    """A joint-state message lacks a joint the state needs, or names a joint twice."""
+
+    def __str__(self):
+        """The message itself (KeyError would show its repr)."""
+        return str(self.args[0])
 
 
 def joint_indices(names, joints, rotors=()):
     """Indices of q1..qn, th1..thn in a joint-state message's `names` (looked up by name).
 
     `rotors` names the rotor joints (in the order of `joints`); empty: `<joint>_rotor`.
+    A message that names a joint more than once is refused: its state would be ambiguous.
     """
+    names = tuple(names)
+    index = {name: i for i, name in enumerate(names)}
+    if len(index) != len(names):
+        repeated = sorted(name for name, count in Counter(names).items() if count > 1)
+        raise JointNameError(f'joint state names {", ".join(repeated)} more than once (each '
+                             'joint needs one name, one position and one velocity)')
     wanted = (*joints, *(rotors or rotor_names(joints)))
-    try:
-        return tuple(list(names).index(n) for n in wanted)
-    except ValueError:
-        missing = [n for n in wanted if n not in names]
+    missing = [n for n in wanted if n not in index]
+    if missing:
         raise JointNameError(f'joint state lacks {", ".join(missing)} (has '
-                             f'{", ".join(names) or "no names"})') from None
+                             f'{", ".join(names) or "no names"})')
+    return tuple(index[n] for n in wanted)
+
+
+ORDERS_KEPT = 8  # joint-name orders a JointOrders keeps the indices of [-]
+
+
+class JointOrders:
+    """joint_indices of the last ORDERS_KEPT name orders seen; the least recently used dropped.
+
+    A driver publishes its joints in one order, and a few publishers a few orders: each is
+    looked up once. A stream of new orders costs a lookup each, never more memory.
+    """
+
+    def __init__(self, joints, rotors=(), kept=ORDERS_KEPT):
+        self.joints, self.rotors, self.kept = tuple(joints), tuple(rotors), kept
+        self._orders = OrderedDict()
+
+    def __len__(self):
+        """Orders kept now."""
+        return len(self._orders)
+
+    def indices(self, names):
+        """joint_indices(names, joints, rotors), from the kept orders when `names` is one."""
+        names = tuple(names)
+        found = self._orders.get(names)
+        if found is None:
+            found = self._orders[names] = joint_indices(names, self.joints, self.rotors)
+            if len(self._orders) > self.kept:
+                self._orders.popitem(last=False)
+        else:
+            self._orders.move_to_end(names)
+        return found
 
 
 def state_from_joints(indices, position, velocity):

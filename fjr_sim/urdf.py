@@ -25,6 +25,8 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
+from fjr_sim.limits import MAX_URDF_BYTES, InputFileError, read_bounded_text
+
 ACTUATED = ('revolute', 'continuous')
 KINDS = (*ACTUATED, 'fixed')
 
@@ -37,7 +39,9 @@ class UrdfError(ValueError):
 class Chain:
     """A validated serial arm: actuated joints root to tip, and where the payload sits."""
 
-    text: str = field(repr=False)  # the URDF XML text (published on /robot_description)
+    # The URDF XML text (published on /robot_description); re-serialized with the defaults
+    # adam needs written out if some were left implicit (_write_defaults), else as given.
+    text: str = field(repr=False)
     name: str  # robot name
     joints: tuple  # actuated joint names, root to tip
     links: tuple  # child link of each actuated joint
@@ -54,10 +58,15 @@ class Chain:
 
 
 def load_chain(path, tip_frame):
-    """Read the URDF file at `path` and validate the chain from its root to link `tip_frame`."""
+    """Read the URDF file at `path` and validate the chain from its root to link `tip_frame`.
+
+    Refused before reading if `path` is not a regular file or holds more than MAX_URDF_BYTES.
+    """
     path = Path(path)
     try:
-        text = path.read_text(encoding='utf-8')
+        text = read_bounded_text(path, MAX_URDF_BYTES, 'robot description')
+    except InputFileError as e:
+        raise UrdfError(str(e)) from None
     except OSError as e:
         raise UrdfError(f'{path}: cannot read the robot description ({e.strerror})') from e
     return chain_from_text(text, tip_frame, str(path))
@@ -66,14 +75,14 @@ def load_chain(path, tip_frame):
 def chain_from_text(text, tip_frame, source='<text>'):
     """Validate the URDF XML `text` (named `source` in errors) as a chain ending at `tip_frame`."""
     try:
-        robot = ET.fromstring(text)
+        robot = ET.fromstring(text, ET.XMLParser(target=ET.TreeBuilder(insert_comments=True)))
     except ET.ParseError as e:
         raise UrdfError(f'{source}: not well-formed XML ({e})') from e
     if robot.tag != 'robot':
         raise UrdfError(f'{source}: the root element is <{robot.tag}>, expected <robot>')
-    links = {_name(e, 'link', source): e for e in robot.findall('link')}
-    if len(links) != len(robot.findall('link')):
-        raise UrdfError(f'{source}: two <link> elements share a name')
+    _check_unique([_name(e, 'link', source) for e in robot.findall('link')], 'link', source)
+    _check_unique([_name(e, 'joint', source) for e in robot.findall('joint')], 'joint', source)
+    links = {e.get('name'): e for e in robot.findall('link')}
     joints = [_joint(e, links, source) for e in robot.findall('joint')]
     parent_of = {}
     for j in joints:
@@ -102,10 +111,38 @@ def chain_from_text(text, tip_frame, source='<text>'):
     offset = np.eye(4)
     for j in path[last + 1:]:
         offset = offset @ j['origin']
+    if _write_defaults(robot):
+        text = ET.tostring(robot, encoding='unicode')
     return Chain(text=text, name=robot.get('name', ''), joints=tuple(j['name'] for j in actuated),
                  links=tuple(j['child'] for j in actuated), base_link=base, tip_frame=tip_frame,
                  tip_link=actuated[-1]['child'], tip_offset=tuple(float(x) for x in offset[:3, 3]),
                  axes=tuple(j['axis'] for j in actuated))
+
+
+def _check_unique(names, tag, source):
+    """Refuse <tag> elements that share a name, naming the names."""
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise UrdfError(f'{source}: {len(repeated)} name(s) given to more than one <{tag}>: '
+                        f'{", ".join(map(repr, repeated))}; each <{tag}> needs its own name')
+
+
+def _write_defaults(robot):
+    """Write out the URDF defaults adam needs, in place; whether any was missing.
+
+    An identity <origin> in every <joint> and <inertial> without one, and the default axis
+    <axis xyz="1 0 0"/> in every actuated joint without one: adam 0.5 fails on their absence.
+    """
+    added = False
+    for element in (*robot.findall('joint'), *robot.findall('link/inertial')):
+        if element.find('origin') is None:
+            element.insert(0, ET.Element('origin', xyz='0 0 0', rpy='0 0 0'))
+            added = True
+    for joint in robot.findall('joint'):
+        if joint.get('type') in ACTUATED and joint.find('axis') is None:
+            joint.append(ET.Element('axis', xyz='1 0 0'))
+            added = True
+    return added
 
 
 def _name(element, tag, source):
