@@ -37,6 +37,7 @@ def first(bad):
 
 def out_of_reach(l1, l2, x, y, index=0):
     """The KinematicsError of the point (x, y) [m] (numbers) out of reach of links l1, l2 [m]."""
+    x, y = float(x), float(y)
     distance = math.sqrt(x * x + y * y)
     return KinematicsError(
         f'point ({x:.6g}, {y:.6g}) m is out of reach: its distance {distance:.6g} m is outside '

@@ -97,29 +97,30 @@ class CartesianPath(_SampledPath):
         PathError at the first time out of reach, with |sin q2| not above
         path.singularity_margin, or with a jet that is not finite; it names the time and point.
         """
-        x_jet, y_jet = self.tip_jet(t)
-        x, y = x_jet[0], y_jet[0]
-        cos_q2 = elbow_cosine(self.l1, self.l2, x, y)
-        reachable = np.abs(cos_q2) <= 1.0
-        with np.errstate(invalid='ignore'):  # arccos is nan out of reach, refused below
+        with np.errstate(over='ignore', invalid='ignore'):  # what overflows is refused below
+            x_jet, y_jet = self.tip_jet(t)
+            x, y = x_jet[0], y_jet[0]
+            cos_q2 = elbow_cosine(self.l1, self.l2, x, y)
+            reachable = np.abs(cos_q2) <= 1.0
             sin_q2 = np.abs(np.sin(np.copysign(np.arccos(cos_q2), self.elbow)))
-        margin = self.spec.singularity_margin
-        k = first(~reachable | (sin_q2 <= margin))
-        if k is not None:
-            where = f'desired path at t = {t[k]:.6g} s'
-            if not reachable[k]:
-                raise PathError(f'{where}: {out_of_reach(self.l1, self.l2, x[k], y[k])}')
-            raise PathError(
-                f'{where}, point ({x[k]:.6g}, {y[k]:.6g}) m: |sin q2| = {sin_q2[k]:.4g} is '
-                f'not above path.singularity_margin = {margin:g} (too close to the elbow '
-                'singularity)')
-        try:
-            with np.errstate(over='ignore', invalid='ignore'):  # refused by _finite
-                q1_jet, q2_jet = inverse_jet(self.l1, self.l2, x_jet, y_jet, self.elbow)
-        except KinematicsError as error:
-            raise PathError(f'desired path at t = {t[error.index]:.6g} s: {error}') from error
-        return _finite(np.array([q1_jet, q2_jet]).transpose(1, 0, 2), t,
+            margin = self.spec.singularity_margin
+            k = first(~reachable | (sin_q2 <= margin))
+            good = slice(None) if k is None else slice(0, k)  # the samples before the first bad
+            try:
+                q1_jet, q2_jet = inverse_jet(self.l1, self.l2, tuple(v[good] for v in x_jet),
+                                             tuple(v[good] for v in y_jet), self.elbow)
+            except KinematicsError as error:
+                raise PathError(f'desired path at t = {t[error.index]:.6g} s: {error}') from error
+        jets = _finite(np.array([q1_jet, q2_jet]).transpose(1, 0, 2), t[good],
                        'the joint reference of the desired path')
+        if k is None:
+            return jets
+        where = f'desired path at t = {t[k]:.6g} s'
+        if not reachable[k]:
+            raise PathError(f'{where}: {out_of_reach(self.l1, self.l2, x[k], y[k])}')
+        raise PathError(
+            f'{where}, point ({x[k]:.6g}, {y[k]:.6g}) m: |sin q2| = {sin_q2[k]:.4g} is not above '
+            f'path.singularity_margin = {margin:g} (too close to the elbow singularity)')
 
 
 class JointPath(_SampledPath):

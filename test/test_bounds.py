@@ -3,8 +3,10 @@
 Each case reproduces one found on the previous release: a 1e-300 kg tolerance (bisected until
 the disk filled), a 1e6 s path and 1 MHz for 1000 s (hours validating 1e9 samples), --workers
 10000 (a hang), /dev/zero as the URDF or the config (read whole), and `1.0e12` in a config
-(refused as "not a number": PyYAML's YAML 1.1 floats). Reference for the numbers: Python's
-float() of the same text and rclpy's reading of the same params file (rcl_yaml_param_parser).
+(refused as "not a number": PyYAML's YAML 1.1 floats), a JointState naming a joint twice (the
+first taken silently) and 20,000 joint-name orders (the controller's cache grew by 140 MB).
+Reference for the numbers: Python's float() of the same text and rclpy's reading of the same
+params file (rcl_yaml_param_parser).
 Every refusal is timed: it must return within FAST_S, a generous bound for a loaded machine
 (measured here: a few milliseconds each).
 """
@@ -12,8 +14,10 @@ Every refusal is timed: it must return within FAST_S, a generous bound for a loa
 from dataclasses import replace
 import os
 import time
+import tracemalloc
 
 from conftest import PAPER_YAML, REPO
+import numpy as np
 import pytest
 import yaml
 
@@ -23,6 +27,7 @@ from fjr_sim import robot as robots
 from fjr_sim.limits import MAX_CONFIG_BYTES, MAX_URDF_BYTES
 from fjr_sim.params import ConfigError, load_config
 from fjr_sim.params_yaml import dump_yaml, load_yaml
+from fjr_sim.state import ORDERS_KEPT, JointNameError, JointOrders, joint_indices
 from fjr_sim.urdf import UrdfError, load_chain
 
 FAST_S = 1.0  # longest a refusal may take [s]
@@ -253,3 +258,50 @@ def test_pyyaml_alone_reads_them_as_strings_and_dump_yaml_quotes_such_strings():
     data = {'name': '1e5', 'x': [1e20, 2.5e-3, 1e-300, 10, '010', '1_000', True, 'tip']}
     text = dump_yaml(data)
     assert "name: '1e5'" in text and load_yaml(text) == data
+
+
+# -- joint states ---------------------------------------------------------------------------------
+
+JOINTS = ('joint1', 'joint2')
+
+
+def test_a_joint_state_naming_a_joint_twice_is_refused_naming_it():
+    """joint1 twice (the first was taken silently before): refused, the duplicate named."""
+    names = ('joint1', 'joint2', 'joint1', 'joint1_rotor', 'joint2_rotor', 'gripper', 'gripper')
+    message = refused(JointNameError, lambda: joint_indices(names, JOINTS),
+                      'joint state names gripper, joint1 more than once')
+    assert not message.startswith("'")  # the message itself, not a KeyError's repr
+    assert joint_indices(('joint2_rotor', 'joint1', 'joint2', 'joint1_rotor'), JOINTS) == (
+        1, 2, 3, 0)
+
+
+def test_twenty_thousand_name_orders_keep_eight():
+    """20,000 orders (the controller's cache grew by 140 MB before): 8 kept, memory flat.
+
+    Reference: joint_indices of each order; tracemalloc's count of the bytes still allocated
+    after 10,000 and after 20,000 orders (each holds 55 names). Kept for good, an order costs
+    ~640 B here (6.4 MB per 10,000, measured with a dict); the second 10,000 must add less than
+    what 100 would.
+    """
+    orders = JointOrders(JOINTS)
+    extra = tuple(f'sensor{i}' for i in range(50))
+    rng = np.random.default_rng(5)
+
+    def order(i):
+        names = [*JOINTS, 'joint1_rotor', 'joint2_rotor', *extra, f'order{i}']
+        return tuple(names[j] for j in rng.permutation(len(names)))
+
+    tracemalloc.start()
+    try:
+        allocated = []
+        for i in range(20_000):
+            names = order(i)
+            assert orders.indices(names) == joint_indices(names, JOINTS)
+            if i + 1 in (10_000, 20_000):  # Python's free lists have filled by the first
+                allocated.append(tracemalloc.get_traced_memory()[0])
+    finally:
+        tracemalloc.stop()
+    assert len(orders) == ORDERS_KEPT == 8
+    assert allocated[1] - allocated[0] < 64_000, allocated
+    kept = orders.indices(names)  # the latest order is kept: looked up again, the same tuple
+    assert orders.indices(names) is kept

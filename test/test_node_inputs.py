@@ -189,3 +189,48 @@ def test_the_controller_finds_rotors_under_the_names_rotor_joints_gives(ros_node
     assert list(commands[0].data) == list(setup.law.torque(0.0, x))
     (result,) = probe.set_parameters('controller', {'rotor_joints': ['only_one']})
     assert not result.successful and 'rotor_joints names 1 joints; the arm has 2' in result.reason
+
+
+def test_the_controller_refuses_repeated_names_and_keeps_eight_orders(ros_domain_id, monkeypatch,
+                                                                     capfd, paper_config):
+    """A JointState naming joint1 twice: a warning naming it, no command; 20,000 orders: 8 kept.
+
+    The controller node runs in this process (its own ROS domain, nothing else in it) and gets
+    the states through its callback. Reference for the commands: the in-process law at t = 0,
+    bit for bit. Before, the first joint1 was taken silently and every order was kept.
+    """
+    import rclpy
+
+    from fjr_controller.node import ControllerNode
+    from fjr_sim.state import ORDERS_KEPT
+
+    monkeypatch.setenv('ROS_DOMAIN_ID', str(ros_domain_id))
+    x = setup_trial(paper_config, 0.0).x0
+    values = dict(zip(('joint1', 'joint2', 'joint1_rotor', 'joint2_rotor'), zip(x[:4], x[4:])))
+
+    def state(names):
+        position = [values.get(n, (0.5, 0.0))[0] for n in names]
+        velocity = [values.get(n, (0.5, 0.0))[1] for n in names]
+        return JointState(name=list(names), position=position, velocity=velocity)
+
+    rclpy.init(domain_id=ros_domain_id)
+    try:
+        node = ControllerNode()
+        sent = []
+        monkeypatch.setattr(node._command_pub, 'publish', lambda m: sent.append(list(m.data)))
+        try:
+            with node._loop.lock:
+                node._on_state(state(('joint1', 'joint2', 'joint1', 'joint1_rotor',
+                                      'joint2_rotor')))
+                assert sent == []
+                for i in range(20_000):
+                    node._on_state(state(('joint2_rotor', f'sensor{i}', 'joint1', 'joint2',
+                                          'joint1_rotor')))
+                assert len(node._indices) == ORDERS_KEPT
+        finally:
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+    assert 'joint state names joint1 more than once' in capfd.readouterr().err
+    law = setup_trial(paper_config, 0.0).law
+    assert len(sent) == 20_000 and sent[0] == list(law.torque(0.0, x))

@@ -8,13 +8,16 @@ cosines (cos q2 = (r² − l1² − l2²)/(2·l1·l2)) for where a path must be 
 from dataclasses import replace
 import math
 
+from conftest import REPO
 import numpy as np
 import pytest
 
-from fjr_controller.reference import desired_path
+from fjr_controller.reference import CachedReference, desired_path
+from fjr_sim import clock
+from fjr_sim import robot as robots
 from fjr_sim.clock import sample_count, sample_time
-from fjr_sim.kinematics import forward
-from fjr_sim.params import ConfigError
+from fjr_sim.kinematics import forward, inverse_jet
+from fjr_sim.params import ConfigError, load_config
 from fjr_sim.path import PathError
 
 PERIOD_NS = 1_000_000
@@ -155,3 +158,59 @@ def test_joint_path_naming_other_joints_is_refused(paper_config):
     with pytest.raises(ConfigError, match=r"path.q names joint1; the arm's joints are joint1, "
                                           r'joint2'):
         desired_path(spec, paper_config.robot)
+
+
+@pytest.mark.parametrize('preset', ['paper.yaml', 'puma560.yaml'])
+def test_the_reference_built_in_blocks_is_the_sample_by_sample_one(preset, monkeypatch):
+    """CachedReference in blocks of 7 samples = a plain loop over the 51 samples of 0.05 s.
+
+    Reference: for each sample k, t = sample_time(k) with Python integers, and the jets of
+    inverse_jet (cartesian) or Horner (joint) on that one time; tips by the path's tip or the
+    arm's forward kinematics. Times exact; jets and tips to 1e-14 relative (the same numpy
+    functions on one number and on a block: bit for bit on this machine).
+    """
+    monkeypatch.setattr(clock, 'BLOCK', 7)
+    config = load_config(REPO / 'config' / preset)
+    spec = replace(config.path, duration=0.05)
+    path = desired_path(spec, config.robot)
+    period = config.controller.period_ns
+    reference = CachedReference(path, config.robot, period)
+    count = sample_count(spec.duration, period) + 1
+    assert count == 51 and reference.R.shape[1] == count
+    times = [sample_time(k, period) for k in range(count)]
+    assert reference.times.tolist() == times
+    if spec.type == 'cartesian':
+        jets = [np.array(inverse_jet(path.l1, path.l2, *path.tip_jet(t), path.elbow)).T
+                for t in times]
+        tips = [path.tip(t) for t in times]
+    else:
+        coefficients = spec.joint_coefficients(robots.robot_chain(config.robot).joints)
+        jets = [np.array([[np.polynomial.polynomial.polyval(t, np.polynomial.polynomial.polyder(
+            c, k)) if k < len(c) else 0.0 for c in coefficients] for k in range(5)])
+            for t in times]
+        tips = [robots.numeric(config.robot).tip(j[0]) for j in jets]
+    expected = np.column_stack([j.reshape(-1) for j in jets])
+    np.testing.assert_allclose(reference.R, expected, rtol=1e-14, atol=1e-15)
+    np.testing.assert_allclose(reference.tips, np.array(tips, dtype=float).reshape(count, 3),
+                               rtol=1e-14, atol=1e-15)
+    k = 17
+    assert reference.column(times[k]) is not None
+    np.testing.assert_array_equal(reference.column(times[k]), reference.R[:, k])
+    between = 0.5 * (times[k] + times[k + 1])
+    np.testing.assert_array_equal(reference.column(between),
+                                  np.concatenate(path.reference(between)))
+
+
+def test_a_jet_that_overflows_is_refused_at_its_sample(paper_config):
+    """x_d = 1.05 + 1e307·t⁴: at t = 0 the point is the paper's, but x⁗ = 2.4e308 overflows.
+
+    Refused at t = 0 as not finite (cartesian and joint paths alike).
+    """
+    spec = replace(paper_config.path, x=(1.05, 0.0, 0.0, 0.0, 1e307))
+    with pytest.raises(PathError, match=r'the joint reference of the desired path at t = 0 s '
+                                        r'is not finite'):
+        desired_path(spec, paper_config.robot).validate(PERIOD_NS)
+    joint = replace(paper_config.path, type='joint', x=(), y=(),
+                    q={'joint1': (0.0, 0.0, 0.0, 0.0, 1e307), 'joint2': (1.0,)})
+    with pytest.raises(PathError, match=r'desired joint path at t = 0 s is not finite'):
+        desired_path(joint, paper_config.robot).validate(PERIOD_NS)

@@ -178,3 +178,20 @@ def test_probe_steps_zero_does_not_probe():
     result = search(union((0.0, 1.0), (1.3, 1.6)), 0.25, 0.005, 20.0, probe_steps=0)
     assert result.non_monotonic == []
     assert all(m <= 1.25 for m, _ in result.trials)
+
+
+def test_a_tolerance_below_the_float_spacing_stops_at_adjacent_floats():
+    """tolerance 1e-300 (fjr_dlcc.spec refuses it; here given to search directly) ends the search.
+
+    Reference: math.nextafter. The bisection stops when the midpoint equals an end: the DLCC and
+    the first failure are adjacent doubles around thr, within a bound on the trials (the bracket
+    of 0.25 kg halves to the 2.2e-16 kg spacing near 1.73 kg in at most 60 steps), with a note.
+    """
+    thr = 1.73
+    evaluate = Recorder(monotone(thr))
+    result = search(evaluate, 0.25, 1e-300, max_payload=20.0, probe_steps=0)
+    assert result.dlcc <= thr < result.failing_payload
+    assert math.nextafter(result.dlcc, math.inf) == result.failing_payload
+    assert len(result.trials) <= math.floor(thr / 0.25) + 2 + 60
+    assert any('no floating-point payload lies between them' in n for n in result.notes)
+    assert result.trials == evaluate.calls

@@ -1,15 +1,21 @@
 """fjr_sim.urdf: what it accepts, what it refuses (inline URDFs), and the three shipped presets.
 
 Reference for the presets: the tables in config/make_urdfs.py (joints, tip link, tip offset) and
-the files it writes, which must be byte-identical to the ones in config/.
+the files it writes, which must be byte-identical to the ones in config/. For URDF defaults left
+out: the same URDF with them written, and Pinocchio.
 """
 
+from dataclasses import replace
 import math
 import re
 
+import numpy as np
 import pytest
+from reference.pinocchio_arm import PinocchioArm
 from reference.presets import CONFIG, make_urdfs
 
+from fjr_sim import robot as robots
+from fjr_sim.params import load_config
 from fjr_sim.urdf import Chain, UrdfError, chain_from_text, load_chain
 
 
@@ -193,3 +199,62 @@ def test_presets_load(name, tip, n, tip_link, offset):
 def test_generator_reproduces_the_presets_byte_for_byte():
     for name, make in make_urdfs().PRESETS.items():
         assert make().encode() == (CONFIG / name).read_bytes(), name
+
+
+def test_refuses_joints_and_links_that_share_a_name():
+    """Two <joint>s named joint2 (a tool frame given the revolute joint's name): named."""
+    twice = two_link(link('tool', None), joint('joint2', 'link2', 'tool', 'fixed'))
+    with pytest.raises(UrdfError, match=r"<text>: 1 name\(s\) given to more than one <joint>: "
+                                        r"'joint2'; each <joint> needs its own name"):
+        chain_from_text(twice, 'tip')
+    with pytest.raises(UrdfError, match=r"more than one <link>: 'link1', 'tip'"):
+        chain_from_text(two_link(link('tip', None), link('link1')), 'tip')
+
+
+# planar3_vertical.urdf with a 0.3 kg tool hung below its tip frame by a fixed joint.
+TOOL = ('<link name="tool"><inertial>{origin}<mass value="0.3"/><inertia ixx="0.001" ixy="0" '
+        'ixz="0" iyy="0.002" iyz="0" izz="0.003"/></inertial></link>'
+        '<joint name="tool_joint" type="fixed"><parent link="tip"/><child link="tool"/>'
+        '{origin}</joint></robot>')
+IDENTITY = '<origin xyz="0 0 0" rpy="0 0 0"/>'
+JOINT1_ORIGIN = '<origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>\n    <axis xyz="0 0 1"/>'
+JOINT3_AXIS = ('<origin xyz="0.4 0.0 0.0" rpy="0.0 0.0 0.0"/>\n    <axis xyz="0 0 1"/>')
+
+
+def test_urdf_defaults_left_out_are_the_identity_and_the_x_axis(tmp_path):
+    """A fixed joint, a revolute joint and an <inertial> without <origin>, a joint without <axis>.
+
+    adam 0.5 fails on each (AttributeError, TypeError); fjr writes URDF's defaults out (identity
+    origin, axis 1 0 0). References: the same URDF with them written by hand, and Pinocchio
+    (which reads the implicit file itself): M, g (gravity along −y) and the tool's position at
+    20 seeded states, payload 0.7 kg, to 1e-12·(1 + |reference|).
+    """
+    config = load_config(CONFIG / 'planar3_vertical.yaml')
+    base = (CONFIG / 'planar3_vertical.urdf').read_text()
+    explicit = base.replace('</robot>', TOOL.format(origin=IDENTITY)).replace(
+        JOINT3_AXIS, JOINT3_AXIS.replace('0 0 1', '1 0 0'))
+    implicit = base.replace('</robot>', TOOL.format(origin='')).replace(
+        JOINT1_ORIGIN, '<axis xyz="0 0 1"/>').replace(JOINT3_AXIS, JOINT3_AXIS.split('\n')[0])
+    assert implicit.count('<origin') == explicit.count('<origin') - 3
+    assert implicit.count('<axis') == explicit.count('<axis') - 1
+    arms = {}
+    for name, text in (('explicit', explicit), ('implicit', implicit)):
+        path = tmp_path / f'{name}.urdf'
+        path.write_text(text)
+        robot = replace(config.robot, urdf=str(path), tip_frame='tool')
+        arms[name] = robot, robots.numeric(robot)
+    robot, implicit_arm = arms['implicit']
+    explicit_arm = arms['explicit'][1]
+    chain = robots.robot_chain(robot)
+    p = robots.parameters(robot, 0.7)
+    pinocchio = PinocchioArm(robot.urdf, chain.joints, 'tool', robot.gravity, 0.7, 0.0)
+    rng = np.random.default_rng(21)
+    for q in rng.uniform(-2.0, 2.0, (20, 3)):
+        for mine, theirs in ((implicit_arm.mass_matrix(q, p), explicit_arm.mass_matrix(q, p)),
+                             (implicit_arm.gravity(q, p), explicit_arm.gravity(q, p)),
+                             (implicit_arm.tip(q), explicit_arm.tip(q)),
+                             (implicit_arm.mass_matrix(q, p), pinocchio.mass_matrix(q)),
+                             (implicit_arm.gravity(q, p), pinocchio.gravity(q)),
+                             (implicit_arm.tip(q), pinocchio.tip(q))):
+            mine, theirs = np.asarray(mine).reshape(-1), np.asarray(theirs).reshape(-1)
+            assert np.all(np.abs(mine - theirs) <= 1e-12 * (1.0 + np.abs(theirs))), (mine, theirs)
