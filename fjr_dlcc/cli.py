@@ -40,8 +40,8 @@ def parser():
     p.add_argument('--methods', type=names, help='comma-separated controllers to study')
     p.add_argument('--draws', type=int, help='robust draws (overrides robust.draws)')
     p.add_argument('--workers', type=int,
-                   help=f'Dask LocalCluster size (default: the {parallel.cores()} cores here); '
-                        '1: serial, in this process')
+                   help=f'Dask LocalCluster size, at most the {parallel.cores()} cores here '
+                        '(the default); 1: serial, in this process')
     p.add_argument('--scheduler', help='address of an existing Dask scheduler to use instead')
     p.add_argument('--fresh', action='store_true',
                    help="remove this folder's earlier study outputs and start over")

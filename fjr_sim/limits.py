@@ -15,8 +15,8 @@ MAX_CONFIG_BYTES = 1 << 20
 # MiB) [B].
 MAX_URDF_BYTES = 16 << 20
 # Control samples of one trial, path.duration × controller.rate_hz (path.max_samples' default):
-# 10⁴ s at 1 kHz. A trial keeps its reference, states and commands, ~0.3 kB per sample for a
-# two-joint arm, so 10⁷ samples take ~3 GB [-].
+# 10⁴ s at 1 kHz. A trial keeps its reference, states, commands and their evaluation: for the
+# paper's two-joint arm 10⁷ samples take 86 s and 5.6 GB (bench/path_checks.py --trial) [-].
 MAX_SAMPLES = 10_000_000
 
 

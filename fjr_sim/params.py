@@ -224,7 +224,7 @@ class PathSpec:
                                        '[-]', 0.05, 0.0, 1.0, hi_open=True)
     max_samples: int = number('most control samples in a trial, path.duration × '
                               'controller.rate_hz; a longer path is refused before any work '
-                              '(raise it for a longer trial: ~0.3 kB of memory per sample) [-]',
+                              '(raise it for a longer trial: ~0.6 kB of memory per sample) [-]',
                               MAX_SAMPLES, 1, 2 ** 63 - 1, integer=True)
 
     def __post_init__(self):
