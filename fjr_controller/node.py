@@ -53,11 +53,10 @@ from fjr_ros.status import ERROR, OK, status_array
 from fjr_sim import protocol
 from fjr_sim.params import ConfigError
 from fjr_sim.path import PathError
-from fjr_sim.state import JointNameError, joint_indices, rotor_names, state_from_joints
+from fjr_sim.state import JointNameError, JointOrders, rotor_names, state_from_joints
 from fjr_sim.topics import COMMAND_TOPIC, DIAGNOSTICS_TOPIC, STATE_TOPIC
 
 REPORT_S = 1.0  # least wall time between two statuses of one kind after the first [s]
-ORDERS = 8  # joint-name orders kept looked up (a driver sends one; a bound on the memory)
 
 
 class ControllerNode(Node):
@@ -88,7 +87,6 @@ class ControllerNode(Node):
         self._loop = SubscriptionLoop(self)
         self._state_sub = self._loop.subscribe(JointState, STATE_TOPIC, self._on_state, RELIABLE)
         self.create_service(Trigger, '~/reset', self._on_reset)
-        self._indices = {}
         self._reported = {}  # status event -> monotonic time it was last published
         self._configure()
         self._loop.start()
@@ -130,7 +128,7 @@ class ControllerNode(Node):
         dim.size = dim.stride = n
         dim.label = f'{self._instance}.{self._generation}'
         self._n = n
-        self._indices.clear()
+        self._indices = JointOrders(self._joints, self._rotors)  # bounded: ORDERS_KEPT orders
         self._reported.clear()
         self._t0 = None
         self._publish_status(OK, 'reset', {
@@ -152,17 +150,11 @@ class ControllerNode(Node):
         return response
 
     def _on_state(self, msg):
-        key = tuple(msg.name)
-        indices = self._indices.get(key)
-        if indices is None:
-            try:
-                indices = joint_indices(key, self._joints, self._rotors)
-            except JointNameError as error:
-                self._refuse(protocol.JOINT_NAMES, msg, str(error))
-                return
-            if len(self._indices) >= ORDERS:  # a driver sends one order; bound the memory
-                self._indices.clear()
-            self._indices[key] = indices
+        try:
+            indices = self._indices.indices(msg.name)
+        except JointNameError as error:
+            self._refuse(protocol.JOINT_NAMES, msg, str(error))
+            return
         if len(msg.velocity) != len(msg.name) or len(msg.position) != len(msg.name):
             self._refuse(protocol.JOINT_NAMES, msg, 'a joint state without position and '
                          'velocity for every joint')
