@@ -46,13 +46,18 @@ def measure(x, w, res, noisy, quantize):
 @functools.lru_cache(maxsize=32)
 def law_function(chain, gravity, method):
     """The compiled law: (m (4n), r (5n), pm, gains) -> tau (n)."""
+    return compiled(law_definition(chain, gravity, method))
+
+
+def law_definition(chain, gravity, method):
+    """The law Function before compilation (it runs in CasADi's virtual machine)."""
     arm = symbolic_arm(chain, gravity)
     n, spec = arm.n, law(method)
     m, r = ca.SX.sym('m', 4 * n), ca.SX.sym('r', 5 * n)
     pm, gains = ca.SX.sym('pm', param_count(n)), ca.SX.sym('gains', spec.relative_degree)
     tau = spec.torque(arm, m, r, pm, gains)
-    return compiled(ca.Function(f'fjr_law_{method}_n{n}', [m, r, pm, gains], [tau],
-                                ['m', 'r', 'pm', 'gains'], ['tau'], {'cse': True}))
+    return ca.Function(f'fjr_law_{method}_n{n}', [m, r, pm, gains], [tau],
+                       ['m', 'r', 'pm', 'gains'], ['tau'], {'cse': True})
 
 
 @functools.lru_cache(maxsize=32)
@@ -106,6 +111,13 @@ def chunk_definition(chain, gravity, method, substeps, delay, noisy, quantize):
                        ['X', 'SEEN', 'TAU', 'acc_end'])
 
 
+def sensing_structure(sensing):
+    """(delay, noisy, quantize): the chunk Function's sensing arguments for `sensing`."""
+    noisy = not sensing.exact and (sensing.position_noise > 0.0 or sensing.velocity_noise > 0.0
+                                   or sensing.encoder_resolution > 0.0)
+    return sensing.delay_steps, noisy, noisy and sensing.encoder_resolution > 0.0
+
+
 @functools.lru_cache(maxsize=32)
 def _buffered(f):
     return BufferedCall(f)
@@ -119,10 +131,7 @@ def run_chunks(chain, gravity, method, substeps, sensing, x0, m0, R, W, pp, pm, 
     the commands) contain where the trial stops; the engine then ends after that chunk and
     returns all rows computed (the caller cuts). m0 is the measurement of sample 0.
     """
-    d = sensing.delay_steps
-    noisy = not sensing.exact and (sensing.position_noise > 0.0 or sensing.velocity_noise > 0.0
-                                   or sensing.encoder_resolution > 0.0)
-    quantize = noisy and sensing.encoder_resolution > 0.0
+    d, noisy, quantize = sensing_structure(sensing)
     call = _buffered(chunk_function(chain, gravity, method, substeps, d, noisy, quantize))
     samples = R.shape[1]
     acc = np.concatenate([x0, *([m0] * d)])

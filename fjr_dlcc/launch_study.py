@@ -7,7 +7,9 @@ that have only the Python wheels: each executable is resolved through the ament 
 `ros2 run fjr <exe>` does (`<prefix of fjr>/lib/fjr/<exe>`), started with the same parameters
 file, and stopped when the supervisor exits; the exit code is the supervisor's.
 
-The bags folder is checked before anything starts (fjr_dlcc.resume). While the study runs, every
+The bags and report folders are checked before anything starts (fjr_dlcc.resume,
+fjr_dlcc.store): a folder another study holds, or one of another study's fingerprint without
+`--fresh`, is refused, naming the holder's pid or what differs. While the study runs, every
 process is watched: one that exits, or stays stopped (SIGSTOP) for STOPPED_S, ends the study,
 named with how it ended (`plant killed by SIGKILL`); the supervisor, told by SIGTERM, names the
 trial it interrupted. SIGINT, SIGTERM and SIGHUP to this process end the study the same way
@@ -27,6 +29,7 @@ import sys
 import time
 
 from fjr_dlcc.resume import StudyFolderError, check_study_folder
+from fjr_dlcc.store import check_folder
 from fjr_sim.params import ConfigError, default_config_path, load_config
 
 DISCOVERY_RANGE = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
@@ -174,13 +177,15 @@ def main(argv=None):
     parser.add_argument('--bags', default='bags', help='recordings root (default bags)')
     parser.add_argument('--fresh', action='store_true',
                         help="start over: remove this study's recordings first (default: a "
-                             'rerun reuses every trial already recorded)')
+                             'rerun reuses every trial already recorded); never those of a '
+                             'study that is running')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
     args = parser.parse_args(argv)
     signalled = Signalled()
     try:
         config = load_config(args.config)
         check_study_folder(args.bags, config, args.fresh)
+        check_folder(args.out or f'results/{config.study.name}', config, args.fresh)
         names = [executable(n) for n in ('plant', 'controller', 'dlcc')]
     except (ConfigError, StudyFolderError, OSError, ExecutableNotFoundError) as error:
         print(f'error: {error}', file=sys.stderr)

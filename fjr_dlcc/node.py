@@ -743,22 +743,25 @@ class SupervisorNode(Node):
         sections = config_sections_from_parameters(self, tuple(SECTIONS), self._defaults)
         config = replace(self._defaults, **sections)
         out = self.get_parameter('out').value or f'results/{config.study.name}'
-        self._folder, removed = prepare_study_folder(
+        self._folder, removed, lock = prepare_study_folder(
             self.get_parameter('bags').value, config, self.get_parameter('fresh').value)
-        for path in removed:
-            self.get_logger().info(f'removed {path}')
-        self.activity = 'while waiting for the plant and controller'
-        self.wait_for_nodes()
-        self.get_logger().info(f'study {config.study.name}: {", ".join(config.study.methods)}')
-        summary = run_and_report(config, out, runner=self.run_trial,
-                                 trials=self.recordings(self._folder),
-                                 show_progress=self.get_parameter('progress').value,
-                                 fresh=self.get_parameter('fresh').value)
-        print_table(summary)
-        if self._trials.reused:
-            self.get_logger().info(f'{self._trials.reused} trial(s) reused from {self._folder}')
-        print(f'recordings: {self._folder}/   report: {Path(out) / "report.md"}')
-        return summary
+        with lock:  # no other study writes into the folder while this one runs
+            for path in removed:
+                self.get_logger().info(f'removed {path}')
+            self.activity = 'while waiting for the plant and controller'
+            self.wait_for_nodes()
+            self.get_logger().info(
+                f'study {config.study.name}: {", ".join(config.study.methods)}')
+            summary = run_and_report(config, out, runner=self.run_trial,
+                                     trials=self.recordings(self._folder),
+                                     show_progress=self.get_parameter('progress').value,
+                                     fresh=self.get_parameter('fresh').value)
+            print_table(summary)
+            if self._trials.reused:
+                self.get_logger().info(
+                    f'{self._trials.reused} trial(s) reused from {self._folder}')
+            print(f'recordings: {self._folder}/   report: {Path(out) / "report.md"}')
+            return summary
 
 
 def main(args=None):

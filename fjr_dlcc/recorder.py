@@ -17,7 +17,8 @@ Crash safety: the folder is written as `<dir>.partial-<pid>` beside `<dir>` and 
 (one rename(2), atomic) only once the MCAP file is finished and metadata.yaml written, so a
 process killed at any instant leaves either the complete recording or that temporary folder,
 which `remove_partial_recordings` deletes (only folders of this naming pattern whose writer is
-gone). That covers a killed process, not a power loss (nothing is fsynced).
+gone). That covers a killed process, not a power loss (nothing is fsynced). A write that fails
+(a full disk) raises fjr_sim.files.WriteError naming the recording and what to do.
 
 The messages come already CDR-serialised (fjr_dlcc.cdr encodes fjr's message types without
 rclpy).
@@ -36,7 +37,7 @@ import sys
 from mcap.writer import CompressionType, Writer
 import yaml
 
-from fjr_sim import __version__
+from fjr_sim import __version__, files
 
 STORAGE_IDENTIFIER = 'mcap'
 ROS_DISTRO = 'jazzy'
@@ -288,21 +289,12 @@ def partial_directory(directory, pid=None):
     return directory.with_name(f'{directory.name}.partial-{os.getpid() if pid is None else pid}')
 
 
-def _process_exists(pid):
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
 def remove_partial_recordings(parent):
-    """Delete the temporary folders of recordings whose writer died in `parent`; their paths.
+    """Delete the temporary folders of recordings whose writer is gone in `parent`; their paths.
 
     Only folders named `<name>.partial-<pid>` (BagWriter's pattern) holding nothing but what
-    BagWriter writes (`<name>_0.mcap`, metadata.yaml), and whose process is gone or is this
+    BagWriter writes (`<name>_0.mcap`, metadata.yaml), and whose process is gone
+    (fjr_sim.files.writer_gone: no such pid, or its pid reused by a later process) or is this
     one (a writer of this process closes its folder before returning).
     """
     removed = []
@@ -314,7 +306,7 @@ def remove_partial_recordings(parent):
         if match is None or not folder.is_dir() or folder.is_symlink():
             continue
         pid = int(match['pid'])
-        if pid != os.getpid() and _process_exists(pid):
+        if pid != os.getpid() and not files.writer_gone(pid, folder):
             continue
         expected = {f'{match["name"]}_0.mcap', 'metadata.yaml'}
         if any(p.name not in expected or not p.is_file() for p in folder.iterdir()):
@@ -350,19 +342,24 @@ class BagWriter:
         for path in (self.mcap_path, self.metadata_path):
             if path.exists():
                 raise FileExistsError(f'{path} exists; a recording is never overwritten')
-        self.directory.parent.mkdir(parents=True, exist_ok=True)
         self._partial = partial_directory(self.directory)
-        self._partial.mkdir()
         self._topics = {}
         self._schemas = {}
         self._start_ns = None
         self._end_ns = None
         self._count = 0
         self._closed = False
-        self._stream = open(self._partial / self.mcap_path.name, 'wb')  # closed in close()
-        self._mcap = Writer(self._stream, chunk_size=chunk_size,
-                            compression=CompressionType.ZSTD)
-        self._mcap.start(profile=PROFILE, library=LIBRARY)
+        with self._writing():
+            self.directory.parent.mkdir(parents=True, exist_ok=True)
+            self._partial.mkdir()
+            self._stream = open(self._partial / self.mcap_path.name, 'wb')  # closed in close()
+            self._mcap = Writer(self._stream, chunk_size=chunk_size,
+                                compression=CompressionType.ZSTD)
+            self._mcap.start(profile=PROFILE, library=LIBRARY)
+
+    def _writing(self):
+        """An OSError inside becomes a WriteError naming this recording (fjr_sim.files)."""
+        return files.writing(self.directory)
 
     def __enter__(self):
         return self
@@ -388,12 +385,14 @@ class BagWriter:
         schema_id = self._schemas.get(type_name)
         if schema_id is None:
             definition = message_definition(type_name).encode('utf-8')
-            schema_id = self._mcap.register_schema(type_name, SCHEMA_ENCODING, definition)
+            with self._writing():
+                schema_id = self._mcap.register_schema(type_name, SCHEMA_ENCODING, definition)
             self._schemas[type_name] = schema_id
-        channel_id = self._mcap.register_channel(
-            topic=name, message_encoding=MESSAGE_ENCODING, schema_id=schema_id,
-            metadata={'offered_qos_profiles': qos_profiles_yaml([qos]),
-                      'topic_type_hash': type_hash})
+        with self._writing():
+            channel_id = self._mcap.register_channel(
+                topic=name, message_encoding=MESSAGE_ENCODING, schema_id=schema_id,
+                metadata={'offered_qos_profiles': qos_profiles_yaml([qos]),
+                          'topic_type_hash': type_hash})
         self._topics[name] = _Topic(name, type_name, qos, type_hash, channel_id)
 
     def write(self, name, data, log_time_ns, publish_time_ns=None):
@@ -409,7 +408,8 @@ class BagWriter:
             raise ValueError(f'times must be ≥ 0 ns; got log {log_time_ns}, '
                              f'publish {publish_time_ns} on {name!r}')
         self._check_open()
-        self._mcap.add_message(topic.channel_id, log_time_ns, data, publish_time_ns)
+        with self._writing():
+            self._mcap.add_message(topic.channel_id, log_time_ns, data, publish_time_ns)
         topic.message_count += 1
         self._count += 1
         if self._start_ns is None:
@@ -436,17 +436,18 @@ class BagWriter:
             return
         self._closed = True
         metadata = self.bag_metadata()
-        try:
-            self._mcap.add_metadata(METADATA_NAME, dict(self.custom_data))
-            self._mcap.add_metadata('rosbag2', {'serialized_metadata': yaml.safe_dump(
-                metadata, sort_keys=False, allow_unicode=True, width=2**31)})
-            self._mcap.finish()
-        finally:
-            self._stream.close()
         text = yaml.safe_dump({'rosbag2_bagfile_information': metadata}, sort_keys=False,
                               allow_unicode=True, width=2**31)
-        (self._partial / self.metadata_path.name).write_text(text, encoding='utf-8')
-        os.rename(self._partial, self.directory)  # replaces an empty folder, never a recording
+        with self._writing():
+            try:
+                self._mcap.add_metadata(METADATA_NAME, dict(self.custom_data))
+                self._mcap.add_metadata('rosbag2', {'serialized_metadata': yaml.safe_dump(
+                    metadata, sort_keys=False, allow_unicode=True, width=2**31)})
+                self._mcap.finish()
+            finally:
+                self._stream.close()
+            (self._partial / self.metadata_path.name).write_text(text, encoding='utf-8')
+            os.rename(self._partial, self.directory)  # replaces an empty folder, never a bag
 
     def bag_metadata(self):
         """The rosbag2_bagfile_information mapping (version 9) for what was written so far."""

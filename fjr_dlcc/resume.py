@@ -1,11 +1,14 @@
 """The recordings folder of a study over ROS: checked before any work, resumed trial by trial.
 
-`<bags>/<study.name>/study.yaml` holds the study's full configuration and the fjr version that
-recorded it. A rerun with the same configuration reuses each complete trial recording (outcome
-`pass` or `fail`): its Trial is rebuilt from the recorded states and commands by
-`evaluate_recorded`, the function that builds a live trial from what the supervisor captured, so
-the verdict is recomputed identically. A different configuration is refused; `fresh` starts
-over. Pure: no rclpy (the supervisor node, fjr_dlcc.node, and the launcher use it).
+`<bags>/<study.name>/study.yaml` holds the study's fingerprint (fjr_dlcc.fingerprint: its
+configuration, robot.urdf's content, the fjr version and the compiled functions' keys), and
+the supervisor holds the folder's lock (fjr_dlcc.folder_lock) for the whole study. A rerun with
+the same fingerprint reuses each complete trial recording (outcome `pass` or `fail`): its Trial
+is rebuilt from the recorded states and commands by `evaluate_recorded`, the function that
+builds a live trial from what the supervisor captured, so the verdict is recomputed
+identically. Another fingerprint is refused, naming what differs; `fresh` starts over. A folder
+another study holds is refused, `fresh` or not. Pure: no rclpy (the supervisor node,
+fjr_dlcc.node, and the launcher use it).
 """
 
 import math
@@ -19,16 +22,18 @@ from rosbags.rosbag2 import Reader
 import yaml
 
 from fjr_controller.trial import evaluate_samples
+from fjr_dlcc import fingerprint
 from fjr_dlcc.cdr import decode_command, decode_joint_state
+from fjr_dlcc.folder_lock import FolderInUseError, check_free, hold
 from fjr_dlcc.recorder import ERROR_KEY, remove_partial_recordings
-from fjr_sim import __version__
+from fjr_sim import files
 from fjr_sim.state import joint_indices, state_from_joints
 from fjr_sim.topics import COMMAND_TOPIC, STATE_TOPIC, TRUE_STATE_TOPIC
 
-STUDY_FILE = 'study.yaml'
 OUTCOMES = ('pass', 'fail')  # custom_data['outcome'] of a trial that has a verdict
 TRIAL_FOLDER = re.compile(r'^[a-z_]+(_d\d{4,})?_\d{3,}_\d+\.\d{6}kg$')
-SHOWN_DIFFERENCES = 5
+START_OVER = ('rerun with --fresh (launcher) or fresh:=true (dlcc node) to start over, or '
+              'choose another bags folder')
 
 
 class StudyFolderError(ValueError):
@@ -41,28 +46,6 @@ def trial_folder_name(method, index, payload, draw=None):
     return f'{method}{drawn}_{index:03d}_{payload:.6f}kg'
 
 
-def study_document(config):
-    """What study.yaml holds: the fjr version and the full configuration."""
-    return {'fjr_version': __version__, 'study': config.study.name, 'config': config.to_dict()}
-
-
-def _flat(mapping, prefix=''):
-    out = {}
-    for key, value in mapping.items():
-        if isinstance(value, dict):
-            out.update(_flat(value, f'{prefix}{key}.'))
-        else:
-            out[f'{prefix}{key}'] = value
-    return out
-
-
-def differences(old, new):
-    """'key: old → new' for every leaf that differs between two nested mappings."""
-    a, b = _flat(old), _flat(new)
-    return [f'{k}: {a.get(k, "(absent)")!r} → {b.get(k, "(absent)")!r}'
-            for k in sorted(a.keys() | b.keys()) if a.get(k) != b.get(k)]
-
-
 def _writable(folder):
     """Raise StudyFolderError unless a file can be created in the existing `folder`."""
     try:
@@ -73,13 +56,8 @@ def _writable(folder):
             f'bags folder {folder} is not writable: {error.strerror or error}') from None
 
 
-def check_study_folder(root, config, fresh=False):
-    """Raise StudyFolderError unless `<root>/<study>` can take this study; creates nothing.
-
-    The parent of `root` must exist, `root` and the study folder be folders if they exist, the
-    deepest existing of them writable, and (unless `fresh`) a study.yaml there describe this
-    configuration. Returns the study folder.
-    """
+def _study_folder(root, config):
+    """`<root>/<study>` once its parent exists, the paths are folders and writable."""
     root = Path(root)
     folder = root / config.study.name
     if not root.parent.is_dir():
@@ -89,56 +67,71 @@ def check_study_folder(root, config, fresh=False):
         if path.exists() and not path.is_dir():
             raise StudyFolderError(f'bags folder {path} is not a folder')
     _writable(next(p for p in (folder, root, root.parent) if p.is_dir()))
-    if fresh or not folder.is_dir():
-        return folder
-    study_file = folder / STUDY_FILE
-    if not study_file.is_file():
-        if any(TRIAL_FOLDER.match(p.name) for p in folder.iterdir()):
-            raise StudyFolderError(
-                f'{folder} holds trial recordings but no {STUDY_FILE} (recorded by an older '
-                'fjr?), so they cannot be resumed; start over with --fresh (launcher) or '
-                'fresh:=true (dlcc node), or choose another bags folder')
+    return folder
+
+
+def _check_fingerprint(folder, document):
+    """Raise StudyFolderError unless the existing `folder` can resume the study of `document`."""
+    study_file = folder / fingerprint.FILE
+    why = fingerprint.mismatch(study_file, document)
+    if not why and not study_file.exists() and any(
+            TRIAL_FOLDER.match(p.name) for p in folder.iterdir()):
+        why = (f'holds trial recordings but no {fingerprint.FILE} (recorded by an older fjr?), '
+               'so they cannot be resumed')
+    if why:
+        raise StudyFolderError(f'{folder} {why}; {START_OVER}')
+
+
+def check_study_folder(root, config, fresh=False):
+    """Raise StudyFolderError unless `<root>/<study>` can take this study; creates nothing.
+
+    The parent of `root` must exist, `root` and the study folder be folders if they exist, the
+    deepest existing of them writable, no other study hold the folder, and (unless `fresh`) its
+    study.yaml hold this study's fingerprint. Returns the study folder.
+    """
+    folder = _study_folder(root, config)
+    if not folder.is_dir():
         return folder
     try:
-        recorded = yaml.safe_load(study_file.read_text(encoding='utf-8'))
-    except (OSError, yaml.YAMLError) as error:
-        raise StudyFolderError(f'{study_file} cannot be read: {error}') from None
-    changed = differences(recorded if isinstance(recorded, dict) else {},
-                          study_document(config))
-    if changed:
-        shown = '; '.join(changed[:SHOWN_DIFFERENCES])
-        more = len(changed) - SHOWN_DIFFERENCES
-        raise StudyFolderError(
-            f'{folder} holds the recordings of another configuration of study '
-            f'{config.study.name!r} ({shown}{f"; {more} more" if more > 0 else ""}); rerun '
-            'with --fresh (launcher) or fresh:=true (dlcc node) to start over, or choose '
-            'another bags folder')
+        check_free(folder)
+    except FolderInUseError as error:
+        raise StudyFolderError(str(error)) from None
+    if not fresh:
+        _check_fingerprint(folder, fingerprint.fingerprint(config))
     return folder
 
 
 def prepare_study_folder(root, config, fresh=False):
-    """Check, then create `<root>/<study>` and its study.yaml; returns (folder, removed).
+    """Check, create and lock `<root>/<study>`, write its study.yaml; (folder, removed, lock).
 
-    `fresh` first removes the study's trial recordings and study.yaml (nothing else). Removed
-    are also the temporary folders of recordings whose writer died (BagWriter's pattern).
+    The lock (fjr_dlcc.folder_lock.FolderLock) is held until released: the supervisor holds it
+    for the whole study. `fresh` first removes the study's trial recordings and study.yaml
+    (nothing else). Removed are also the temporary folders of recordings whose writer is gone
+    (BagWriter's pattern).
     """
-    folder = check_study_folder(root, config, fresh)
-    folder.mkdir(parents=True, exist_ok=True)
-    removed = []
-    if fresh:
-        for path in sorted(folder.iterdir()):
-            if path.is_dir() and TRIAL_FOLDER.match(path.name):
-                shutil.rmtree(path)
-                removed.append(path)
-        (folder / STUDY_FILE).unlink(missing_ok=True)
-    removed += remove_partial_recordings(folder)
-    study_file = folder / STUDY_FILE
-    if not study_file.exists():
-        tmp = study_file.with_name(f'.{STUDY_FILE}.tmp')
-        tmp.write_text(yaml.safe_dump(study_document(config), sort_keys=False),
-                       encoding='utf-8')
-        tmp.replace(study_file)
-    return folder, removed
+    folder = _study_folder(root, config)
+    files.make_folder(folder)
+    try:
+        lock = hold(folder)
+    except FolderInUseError as error:
+        raise StudyFolderError(str(error)) from None
+    try:
+        document = fingerprint.fingerprint(config)
+        removed = []
+        if fresh:
+            for path in sorted(folder.iterdir()):
+                if path.is_dir() and TRIAL_FOLDER.match(path.name):
+                    shutil.rmtree(path)
+                    removed.append(path)
+            (folder / fingerprint.FILE).unlink(missing_ok=True)
+        else:
+            _check_fingerprint(folder, document)
+        removed += remove_partial_recordings(folder)
+        files.write_text(folder / fingerprint.FILE, fingerprint.document_text(document))
+    except BaseException:
+        lock.release()
+        raise
+    return folder, removed, lock
 
 
 def _decoded_states(states, joints):

@@ -1,13 +1,16 @@
-"""A study's output folder: claimed for one configuration, resumable, cleaned on `--fresh`.
+"""A study's output folder: claimed by fingerprint and lock, resumable, cleaned on `--fresh`.
 
-    <out>/study.yaml                 the configuration the folder belongs to (a params file)
+    <out>/study.yaml                 the fingerprint of the study the folder belongs to
+    <out>/study.lock                 locked (flock) by the study while it runs
     <out>/summary.json, report.md, *.png, *.json, *.md   the study's results
     <out>/trials/<method>/<NNN>_<payload>kg.npz          each trial's samples (in process)
     <out>/draws/<method>/draw_<NNNN>.json                each finished robust draw
 
-A rerun with the same configuration reuses every trial file and finished draw it finds and runs
-only what is missing, so its summary is the uninterrupted run's; a different configuration is
-refused unless `fresh`, which first removes the outputs fjr wrote there (and nothing else).
+A rerun with the same fingerprint (fjr_dlcc.fingerprint: configuration, robot.urdf's content,
+fjr version, compiled functions) reuses every trial file and finished draw it finds and runs
+only what is missing, so its summary is the uninterrupted run's; another fingerprint is refused
+unless `fresh`, which first removes the outputs fjr wrote there (and nothing else). A folder
+another study holds is refused, `fresh` or not.
 """
 
 import json
@@ -16,24 +19,23 @@ import shutil
 import tempfile
 
 import numpy as np
-import yaml
 
+from fjr_dlcc import fingerprint
+from fjr_dlcc.folder_lock import FolderInUseError, check_free, hold
 from fjr_sim import files
 
-CONFIG_FILE = 'study.yaml'
 TRIALS, DRAWS = 'trials', 'draws'
 # What a study writes at the top of its folder; --fresh removes exactly these (and the folders).
 OUTPUT_PATTERNS = ('summary.json', 'report.md', '*.png', 'sweep.json', 'sweep.md', 'poles_*',
                    'optimal_poles.json', 'optimal_poles.md', 'duration.json', 'duration.md')
+# What only fjr writes: a folder holding one of these without study.yaml is an older fjr's.
+FJR_OUTPUTS = ('summary.json', TRIALS, DRAWS)
+START_OVER = ('rerun with --fresh (the dlcc node: fresh:=true) to remove them and start over, '
+              'or choose another output folder')
 
 
 class OutputFolderError(OSError):
-    """An output folder cannot be written, or holds another configuration's study."""
-
-
-def config_yaml(config):
-    """The Config as a ROS 2 parameters file (floats exact)."""
-    return yaml.safe_dump({'/**': {'ros__parameters': config.to_dict()}}, sort_keys=False)
+    """An output folder cannot be written, is in use, or holds another study's results."""
 
 
 def check_writable(folder, what='output folder'):
@@ -51,7 +53,7 @@ def check_writable(folder, what='output folder'):
 def remove_outputs(folder):
     """Delete what a study wrote in `folder` (OUTPUT_PATTERNS, trials/, draws/, study.yaml)."""
     folder = Path(folder)
-    for pattern in (*OUTPUT_PATTERNS, TRIALS, DRAWS, CONFIG_FILE):
+    for pattern in (*OUTPUT_PATTERNS, TRIALS, DRAWS, fingerprint.FILE):
         for path in folder.glob(pattern):
             if path.is_dir() and not path.is_symlink():
                 shutil.rmtree(path)
@@ -59,25 +61,61 @@ def remove_outputs(folder):
                 path.unlink()
 
 
-def claim(folder, config, fresh=False, kind=''):
-    """Make `folder` the output of `config`'s study before any trial runs.
+def _refusal(folder, document):
+    """Why `folder` cannot take the study of fingerprint `document`, '' if it can."""
+    marker = folder / fingerprint.FILE
+    why = fingerprint.mismatch(marker, document)
+    if not why and not marker.exists() and any((folder / n).exists() for n in FJR_OUTPUTS):
+        why = (f'holds study results but no {fingerprint.FILE} (written by an older fjr?), so '
+               'they cannot be resumed')
+    return why
 
-    Raises OutputFolderError if it is not writable or belongs to another configuration or
-    study `kind` (e.g. 'pole sweep -5,-10'), unless `fresh`: then the old outputs go first.
-    Clears temporary files of interrupted writes.
+
+def check_folder(folder, config, fresh=False):
+    """Raise OutputFolderError unless `claim` would take `folder` for the study; creates nothing.
+
+    What the ROS launcher checks of the report folder before it starts any node.
+    """
+    folder = Path(folder)
+    if not folder.is_dir():
+        return
+    try:
+        check_free(folder)
+    except FolderInUseError as error:
+        raise OutputFolderError(str(error)) from None
+    why = '' if fresh else _refusal(folder, fingerprint.fingerprint(config))
+    if why:
+        raise OutputFolderError(f'{folder} {why}; {START_OVER}')
+
+
+def claim(folder, config, fresh=False, kind=''):
+    """Make `folder` the output of `config`'s study before any trial runs; returns its lock.
+
+    The lock (fjr_dlcc.folder_lock) is held until released (a `with` block): the study's whole
+    run. Raises OutputFolderError if the folder is not writable, another study holds it, or it
+    belongs to another fingerprint or study `kind` (e.g. 'pole sweep -5,-10') unless `fresh`:
+    then the old outputs go first. Clears temporary files of writers that are gone.
     """
     folder = Path(folder)
     check_writable(folder)
-    marker = folder / CONFIG_FILE
-    text = config_yaml(config) + (f'# fjr study: {kind}\n' if kind else '')
-    if fresh:
-        remove_outputs(folder)
-    elif marker.exists() and marker.read_text(encoding='utf-8') != text:
-        raise OutputFolderError(
-            f'{folder} holds the results of a study with another configuration ({marker}); '
-            'choose another output folder, or pass --fresh to remove them and start over')
-    files.remove_partials(folder)
-    files.write_text(marker, text)
+    try:
+        lock = hold(folder)
+    except FolderInUseError as error:
+        raise OutputFolderError(str(error)) from None
+    try:
+        document = fingerprint.fingerprint(config, kind)
+        if fresh:
+            remove_outputs(folder)
+        else:
+            why = _refusal(folder, document)
+            if why:
+                raise OutputFolderError(f'{folder} {why}; {START_OVER}')
+        files.remove_partials(folder)
+        files.write_text(folder / fingerprint.FILE, fingerprint.document_text(document))
+    except BaseException:
+        lock.release()
+        raise
+    return lock
 
 
 class NpzStore:
@@ -112,7 +150,7 @@ class NpzStore:
         if record.draw is not None:
             return ''
         path = self.path(record.trial.method, record.index, record.payload)
-        path.parent.mkdir(parents=True, exist_ok=True)
+        files.make_folder(path.parent)
         t = record.trial
         files.write_bytes_with(path, lambda f: np.savez_compressed(
             f, state=t.state, measured=t.measured, tau_cmd=t.tau_cmd, payload=record.payload,
@@ -140,7 +178,7 @@ class DrawStore:
     def save(self, method, draw, entry):
         """Keep a finished draw's entry (atomically)."""
         path = self.path(method, draw)
-        path.parent.mkdir(parents=True, exist_ok=True)
+        files.make_folder(path.parent)
         files.write_text(path, json.dumps(entry, indent=1) + '\n')
 
 

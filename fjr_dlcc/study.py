@@ -29,7 +29,7 @@ import numpy as np
 from fjr_controller.laws import law
 from fjr_controller.trial import run_trial, setup_trial
 from fjr_controller.verdict import evaluate, summary
-from fjr_dlcc import store
+from fjr_dlcc import fingerprint, store
 from fjr_dlcc.coefficient import CoefficientError, load_coefficients
 from fjr_dlcc.parallel import Serial
 from fjr_dlcc.progress import Progress, search_trials_guess
@@ -141,10 +141,16 @@ class SearchTask(NamedTuple):
     method: str
     draw: int = None
     out: str = ''  # study folder whose trials/ keeps the nominal trials; '' keeps none
+    robot_sha256: str = ''  # of the URDF text the study models the arm from; '' planar
 
 
 def run_task(task, runner=run_trial, on_trial=None, progress=None, trials=None):
-    """The MethodStudy of a nominal task, or the summary entry of a robust draw (small)."""
+    """The MethodStudy of a nominal task, or the summary entry of a robust draw (small).
+
+    Refused (ConfigError) if the process running it models another URDF than the study's.
+    """
+    if task.robot_sha256:
+        fingerprint.check_robot(task.config.robot, task.robot_sha256)
     if trials is None and task.out:
         trials = store.NpzStore(Path(task.out) / store.TRIALS)
     if task.draw is None:
@@ -157,8 +163,10 @@ def run_task(task, runner=run_trial, on_trial=None, progress=None, trials=None):
 def study_tasks(config, out=''):
     """Every search of `config`'s study: each method nominal, then each method's draws."""
     methods = config.study.methods
-    nominal = [SearchTask(config, m, None, out) for m in methods]
-    draws = [SearchTask(config, m, d, out) for m in methods for d in range(config.robust.draws)]
+    robot = fingerprint.robot_sha256(config.robot)
+    nominal = [SearchTask(config, m, None, out, robot) for m in methods]
+    draws = [SearchTask(config, m, d, out, robot)
+             for m in methods for d in range(config.robust.draws)]
     return nominal + draws
 
 
@@ -327,16 +335,18 @@ def run_and_report(config, out, runner=run_trial, on_trial=None, show_progress=T
                    executor=None, fresh=False, trials=None):
     """Run the study into folder `out` (resuming what it finds there), write summary and report.
 
-    In process the nominal trials are kept as .npz under out/trials/ (the ROS supervisor passes
-    its own `trials` keeper and `on_trial` instead). Returns the summary.
+    The folder is claimed first (fjr_dlcc.store.claim: its fingerprint checked, its lock held
+    until the report is written). In process the nominal trials are kept as .npz under
+    out/trials/ (the ROS supervisor passes its own `trials` keeper and `on_trial` instead).
+    Returns the summary.
     """
     out = Path(out)
-    store.claim(out, config, fresh)
-    in_process = runner is run_trial and trials is None
-    nominal, robust = run_study(config, runner, on_trial, executor, show_progress,
-                                str(out) if in_process else '', trials,
-                                store.DrawStore(out / store.DRAWS))
-    return report_study(config, nominal, robust, out)
+    with store.claim(out, config, fresh):
+        in_process = runner is run_trial and trials is None
+        nominal, robust = run_study(config, runner, on_trial, executor, show_progress,
+                                    str(out) if in_process else '', trials,
+                                    store.DrawStore(out / store.DRAWS))
+        return report_study(config, nominal, robust, out)
 
 
 def report_study(config, nominal, robust, out):

@@ -15,6 +15,7 @@ Searches run as fjr_dlcc.study tasks, on the study's executor (fjr_dlcc.parallel
 """
 
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import ExitStack
 from dataclasses import replace
 import itertools
 import json
@@ -28,7 +29,7 @@ from scipy.optimize import minimize_scalar
 from fjr_controller.laws import law
 from fjr_controller.trial import run_trial
 from fjr_controller.verdict import evaluate
-from fjr_dlcc import store
+from fjr_dlcc import fingerprint, store
 from fjr_dlcc.parallel import Serial
 from fjr_dlcc.study import report_study, run_tasks, split_results, study_tasks
 from fjr_sim import files
@@ -104,20 +105,22 @@ def run_pole_sweep(config, poles, out, executor=None, show_progress=True, fresh=
     from fjr_dlcc.tradeoff_report import write_sweep_report
 
     out = Path(out)
-    store.claim(out, config, fresh, kind='pole sweep ' + ','.join(f'{p:g}' for p in poles))
     configs = [with_pole(config, p) for p in poles]
     folders = [out / f'poles_{p:g}' for p in poles]
-    for cfg, folder in zip(configs, folders):
-        store.claim(folder, cfg, fresh)
-    results = study_many(configs, executor, show_progress, folders, 'pole sweep')
-    sweep = {'poles': list(poles), 'r_p': config.study.r_p, 'studies': {}}
-    for p, cfg, folder, (nominal, draws) in zip(poles, configs, folders, results):
-        report_study(cfg, nominal, draws, folder)
-        sweep['studies'][f'{p:g}'] = {r.method: point_entry(r, draws.get(r.method))
-                                      for r in nominal}
-    files.write_text(out / 'sweep.json', json.dumps(sweep, indent=2) + '\n')
-    write_sweep_report(sweep, out)
-    return sweep
+    with ExitStack() as held:
+        held.enter_context(store.claim(out, config, fresh, kind='pole sweep ' + ','.join(
+            f'{p:g}' for p in poles)))
+        for cfg, folder in zip(configs, folders):
+            held.enter_context(store.claim(folder, cfg, fresh))
+        results = study_many(configs, executor, show_progress, folders, 'pole sweep')
+        sweep = {'poles': list(poles), 'r_p': config.study.r_p, 'studies': {}}
+        for p, cfg, folder, (nominal, draws) in zip(poles, configs, folders, results):
+            report_study(cfg, nominal, draws, folder)
+            sweep['studies'][f'{p:g}'] = {r.method: point_entry(r, draws.get(r.method))
+                                          for r in nominal}
+        files.write_text(out / 'sweep.json', json.dumps(sweep, indent=2) + '\n')
+        write_sweep_report(sweep, out)
+        return sweep
 
 
 # -- DLCC-optimal poles -----------------------------------------------------------------------
@@ -198,31 +201,31 @@ def run_optimal_poles(config, bounds, out, executor=None, show_progress=True, fr
 
     check_bounds(bounds)
     out = Path(out)
-    store.claim(out, config, fresh, kind=f'optimal poles {bounds[0]:g},{bounds[1]:g}')
     methods = [m for m in config.study.methods if law(m).relative_degree]
     if not methods:
         raise ConfigError('--optimize-poles: study.methods has no feedback controller '
                           '(feedforward has no poles)')
-    executor = executor or Serial()
-    serial = isinstance(executor, Serial)
+    with store.claim(out, config, fresh, kind=f'optimal poles {bounds[0]:g},{bounds[1]:g}'):
+        executor = executor or Serial()
+        serial = isinstance(executor, Serial)
 
-    def one(method):
-        # Concurrent methods would draw their progress bars over each other: a line each.
-        found = optimize_method(config, method, bounds, executor, show_progress and serial)
-        log.info('%s: DLCC-optimal pole %.3f 1/s (%d poles searched)', method,
-                 found['optimal_pole'], len(found['evaluated']))
-        return found
+        def one(method):
+            # Concurrent methods would draw their progress bars over each other: a line each.
+            found = optimize_method(config, method, bounds, executor, show_progress and serial)
+            log.info('%s: DLCC-optimal pole %.3f 1/s (%d poles searched)', method,
+                     found['optimal_pole'], len(found['evaluated']))
+            return found
 
-    if serial:
-        found = [one(m) for m in methods]
-    else:  # the methods' searches share the cluster
-        with ThreadPoolExecutor(len(methods)) as pool:
-            found = list(pool.map(one, methods))
-    optimal = {'bounds': list(bounds), 'grid_points': GRID_POINTS, 'xatol': POLE_XATOL,
-               'r_p': config.study.r_p, 'methods': {f['method']: f for f in found}}
-    files.write_text(out / 'optimal_poles.json', json.dumps(optimal, indent=2) + '\n')
-    write_optimal_poles_report(optimal, out)
-    return optimal
+        if serial:
+            found = [one(m) for m in methods]
+        else:  # the methods' searches share the cluster
+            with ThreadPoolExecutor(len(methods)) as pool:
+                found = list(pool.map(one, methods))
+        optimal = {'bounds': list(bounds), 'grid_points': GRID_POINTS, 'xatol': POLE_XATOL,
+                   'r_p': config.study.r_p, 'methods': {f['method']: f for f in found}}
+        files.write_text(out / 'optimal_poles.json', json.dumps(optimal, indent=2) + '\n')
+        write_optimal_poles_report(optimal, out)
+        return optimal
 
 
 # -- payload against duration -----------------------------------------------------------------
@@ -246,12 +249,15 @@ def carries(config, method, duration, payload, executor):
         configs = [draw_config(cfg, d) for d in range(config.robust.draws)]
     else:
         configs = [cfg]
-    trials = (executor or Serial()).map(_trial_passes, [(c, payload) for c in configs])
+    robot = fingerprint.robot_sha256(config.robot)
+    trials = (executor or Serial()).map(_trial_passes, [(c, payload, robot) for c in configs])
     return all(trials)
 
 
 def _trial_passes(task):
-    cfg, payload = task
+    cfg, payload, robot = task
+    if robot:  # as fjr_dlcc.study.run_task: the worker models the study's URDF
+        fingerprint.check_robot(cfg.robot, robot)
     return evaluate(run_trial(cfg, payload), cfg.study.r_p).passed
 
 
@@ -293,20 +299,21 @@ def run_duration_sweep(config, durations, out, carry=None, executor=None, show_p
     out = Path(out)
     kind = 'duration sweep ' + ','.join(f'{d:g}' for d in durations) + (
         '' if carry is None else f' carry {carry:g}')
-    store.claim(out, config, fresh, kind=kind)
-    results = study_many([with_duration(config, d) for d in durations], executor, show_progress,
-                         desc='duration sweep')
-    sweep = {'durations_s': list(durations), 'base_duration_s': config.path.duration,
-             'r_p': config.study.r_p, 'carry_kg': carry, 'studies': {}, 'shortest': {}}
-    for d, (nominal, draws) in zip(durations, results):
-        sweep['studies'][f'{d:g}'] = {r.method: point_entry(r, draws.get(r.method))
-                                      for r in nominal}
-    if carry is not None:
-        for method in config.study.methods:
-            key = 'robust_dlcc_kg' if config.robust.draws else 'search_dlcc_kg'
-            dlcc = [sweep['studies'][f'{d:g}'][method][key] for d in durations]
-            duration, how = shortest_duration(config, method, durations, dlcc, carry, executor)
-            sweep['shortest'][method] = {'duration_s': duration, 'how': how}
-    files.write_text(out / 'duration.json', json.dumps(sweep, indent=2) + '\n')
-    write_duration_report(sweep, out)
-    return sweep
+    with store.claim(out, config, fresh, kind=kind):
+        results = study_many([with_duration(config, d) for d in durations], executor,
+                             show_progress, desc='duration sweep')
+        sweep = {'durations_s': list(durations), 'base_duration_s': config.path.duration,
+                 'r_p': config.study.r_p, 'carry_kg': carry, 'studies': {}, 'shortest': {}}
+        for d, (nominal, draws) in zip(durations, results):
+            sweep['studies'][f'{d:g}'] = {r.method: point_entry(r, draws.get(r.method))
+                                          for r in nominal}
+        if carry is not None:
+            for method in config.study.methods:
+                key = 'robust_dlcc_kg' if config.robust.draws else 'search_dlcc_kg'
+                dlcc = [sweep['studies'][f'{d:g}'][method][key] for d in durations]
+                duration, how = shortest_duration(config, method, durations, dlcc, carry,
+                                                  executor)
+                sweep['shortest'][method] = {'duration_s': duration, 'how': how}
+        files.write_text(out / 'duration.json', json.dumps(sweep, indent=2) + '\n')
+        write_duration_report(sweep, out)
+        return sweep

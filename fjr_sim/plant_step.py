@@ -35,15 +35,19 @@ def step_expressions(arm, x, tau_cmd, p, motor, h, substeps):
 @functools.lru_cache(maxsize=32)
 def plant_step(chain, gravity, substeps):
     """The compiled step of the arm (chain, gravity) with `substeps` RK4 steps per period."""
+    return compiled(plant_step_definition(chain, gravity, substeps))
+
+
+def plant_step_definition(chain, gravity, substeps):
+    """The step Function before compilation (it runs in CasADi's virtual machine)."""
     arm = symbolic_arm(chain, gravity)
     n = arm.n
     x, tau_cmd = ca.SX.sym('x', 4 * n), ca.SX.sym('tau_cmd', n)
     p, motor, h = ca.SX.sym('p', param_count(n)), ca.SX.sym('motor', 2 * n), ca.SX.sym('h')
     x_next, tau = step_expressions(arm, x, tau_cmd, p, motor, h, substeps)
-    name = f'fjr_plant_step_n{n}_s{substeps}'
-    return compiled(ca.Function(name, [x, tau_cmd, p, motor, h], [x_next, tau],
-                                ['x', 'tau_cmd', 'p', 'motor', 'h'], ['x_next', 'tau'],
-                                {'cse': True}))
+    return ca.Function(f'fjr_plant_step_n{n}_s{substeps}', [x, tau_cmd, p, motor, h],
+                       [x_next, tau], ['x', 'tau_cmd', 'p', 'motor', 'h'], ['x_next', 'tau'],
+                       {'cse': True})
 
 
 @functools.lru_cache(maxsize=16)

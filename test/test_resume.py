@@ -10,19 +10,20 @@ import os
 
 import numpy as np
 import pytest
+from test_folder_lock import holding
 import yaml
 
 from fjr_controller.trial import run_trial, setup_trial, simulate
+from fjr_dlcc import fingerprint
 from fjr_dlcc.cdr import encode_float64_multi_array, encode_joint_state
+from fjr_dlcc.folder_lock import LOCK_FILE
 from fjr_dlcc.recorder import BagWriter, partial_directory
 from fjr_dlcc.resume import (
-    STUDY_FILE,
     StudyFolderError,
     check_study_folder,
     evaluate_recorded,
     prepare_study_folder,
     recorded_trial,
-    study_document,
     trial_folder_name,
 )
 from fjr_sim.params import PlantError, Sensing
@@ -132,22 +133,28 @@ def test_a_recording_without_a_verdict_or_of_another_trial_is_not_reused(tmp_pat
     assert recorded_trial(good, 'link_fl', 0, 1.0) is not None
 
 
-def test_study_yaml_is_written_once_and_a_different_configuration_is_refused(tmp_path,
-                                                                             short_config):
-    folder, removed = prepare_study_folder(tmp_path / 'bags', short_config)
-    assert folder == tmp_path / 'bags' / 'resume' and removed == []
-    document = yaml.safe_load((folder / STUDY_FILE).read_text())
-    assert document == study_document(short_config)
-    assert prepare_study_folder(tmp_path / 'bags', short_config)[0] == folder  # the same: ok
+def test_study_yaml_holds_the_fingerprint_and_another_study_is_refused(tmp_path, short_config):
+    """Reference: fjr_dlcc.fingerprint's document of the config; a changed mass is named."""
+    folder, removed, lock = prepare_study_folder(tmp_path / 'bags', short_config)
+    with lock:
+        assert folder == tmp_path / 'bags' / 'resume' and removed == []
+        document = fingerprint.read(folder / fingerprint.FILE)
+        assert fingerprint.decisive(document) == fingerprint.decisive(
+            fingerprint.fingerprint(short_config))
+    folder, _, lock = prepare_study_folder(tmp_path / 'bags', short_config)  # the same: ok
+    lock.release()
     changed = replace(short_config, robot=replace(short_config.robot, m1=2.0))
-    with pytest.raises(StudyFolderError, match=r'another configuration .*config\.robot\.m1: '
-                                               r'1\.0 → 2\.0.*--fresh'):
+    with pytest.raises(StudyFolderError, match=r'holds another study \(config\.robot\.m1: '
+                                               r'1\.0 → 2\.0; .*--fresh'):
         check_study_folder(tmp_path / 'bags', changed)
+    with pytest.raises(StudyFolderError, match=r'holds another study \(config\.robot\.m1'):
+        prepare_study_folder(tmp_path / 'bags', changed)
     assert check_study_folder(tmp_path / 'bags', changed, fresh=True) == folder
 
 
 def test_fresh_removes_the_studys_recordings_only(tmp_path, short_config):
-    folder, _ = prepare_study_folder(tmp_path / 'bags', short_config)
+    folder, _, lock = prepare_study_folder(tmp_path / 'bags', short_config)
+    lock.release()
     trial = write_trial(folder / trial_folder_name('link_fl', 0, 0.0),
                         setup_trial(short_config, 0.0), 0)
     partial = partial_directory(folder / 'link_fl_001_1.000000kg', pid=2**22 + 1)  # no such pid
@@ -155,10 +162,13 @@ def test_fresh_removes_the_studys_recordings_only(tmp_path, short_config):
     (folder / 'notes.txt').write_text('mine')
     (folder / 'plots').mkdir()
     changed = replace(short_config, robot=replace(short_config.robot, m1=2.0))
-    folder, removed = prepare_study_folder(tmp_path / 'bags', changed, fresh=True)
+    folder, removed, lock = prepare_study_folder(tmp_path / 'bags', changed, fresh=True)
+    lock.release()
     assert removed == [trial, partial]
-    assert sorted(p.name for p in folder.iterdir()) == ['notes.txt', 'plots', STUDY_FILE]
-    assert yaml.safe_load((folder / STUDY_FILE).read_text()) == study_document(changed)
+    assert sorted(p.name for p in folder.iterdir()) == [
+        'notes.txt', 'plots', LOCK_FILE, fingerprint.FILE]
+    assert fingerprint.decisive(fingerprint.read(folder / fingerprint.FILE)) == (
+        fingerprint.decisive(fingerprint.fingerprint(changed)))
 
 
 def test_recordings_without_study_yaml_are_not_resumed(tmp_path, short_config):
@@ -167,6 +177,33 @@ def test_recordings_without_study_yaml_are_not_resumed(tmp_path, short_config):
     with pytest.raises(StudyFolderError, match=f'{folder} holds trial recordings but no '
                                                'study.yaml'):
         check_study_folder(tmp_path / 'bags', short_config)
+
+
+def test_a_study_yaml_of_an_older_fjr_is_not_resumed(tmp_path, short_config):
+    """The format before fingerprints (fjr_version, study, config): refused, --fresh named."""
+    folder = tmp_path / 'bags' / 'resume'
+    folder.mkdir(parents=True)
+    (folder / fingerprint.FILE).write_text(yaml.safe_dump(
+        {'fjr_version': '0.2.0', 'study': 'resume', 'config': short_config.to_dict()}))
+    with pytest.raises(StudyFolderError, match=f'{folder} cannot be resumed: .*study.yaml holds '
+                                               'no fingerprint of this fjr .*--fresh'):
+        check_study_folder(tmp_path / 'bags', short_config)
+    folder, _, lock = prepare_study_folder(tmp_path / 'bags', short_config, fresh=True)
+    lock.release()
+    assert fingerprint.read(folder / fingerprint.FILE) is not None
+
+
+def test_a_folder_another_study_holds_is_refused_fresh_or_not(tmp_path, short_config):
+    """A lock held by another process (a child here): refused at once, its pid named."""
+    folder, _, lock = prepare_study_folder(tmp_path / 'bags', short_config)
+    lock.release()
+    with holding(folder) as pid:
+        for fresh in (False, True):
+            for check in (check_study_folder, prepare_study_folder):
+                with pytest.raises(StudyFolderError, match=f'{folder} is in use by another '
+                                                           rf'study \(pid {pid},'):
+                    check(tmp_path / 'bags', short_config, fresh)
+        assert fingerprint.read(folder / fingerprint.FILE) is not None  # nothing removed
 
 
 def test_bad_bags_folders_are_refused_before_anything_is_created(tmp_path, short_config):
