@@ -15,6 +15,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 import os
 from pathlib import Path
+import shutil
 import signal
 import subprocess
 import sys
@@ -33,6 +34,8 @@ from ros_fixtures import (
     stop_group,
 )
 from rosbags.rosbag2 import Reader
+from test_fingerprint import heavier_link2
+from test_folder_lock import holding
 from test_ros_study import processes_running, same, without_recordings
 import yaml
 
@@ -49,6 +52,7 @@ SHORT = {'path': {'duration': 1.0},
          'study': {'name': 'fault', 'methods': ['link_fl'], 'payload_step': 2.0,
                    'tolerance': 1.0, 'probe_steps': 0, 'max_payload': 8.0}}
 TRIALS = 6  # of the short study: 0, 2, 4, 6 (fails), 5, 1 kg
+REPO = Path(__file__).resolve().parent.parent
 DOMAIN_CHECK_S = 0.5
 
 
@@ -442,9 +446,84 @@ def test_a_kill_during_a_bag_write_then_a_rerun_completes_the_same_study(study, 
     code, seconds = study.finish(start)
     note(pytestconfig, 'a rerun with another configuration (the whole run)', code, seconds)
     assert code == 2 and seconds < EXIT_S
-    assert ("holds the recordings of another configuration of study 'fault' "
-            '(config.study.max_payload: 8.0 → 9.0)') in study.output()
+    assert (f'{study.bags} holds another study (config.study.max_payload: 8.0 → 9.0); rerun '
+            'with --fresh (launcher) or fresh:=true (dlcc node)') in study.output()
     assert 'starting ' not in study.output()
+
+
+# -- a study folder claimed by another study -----------------------------------------------------
+
+def test_an_edited_urdf_is_refused_before_any_node_starts(ros_workspace, fault_domain, tmp_path,
+                                                          pytestconfig):
+    """Link 2's mass edited between two runs of the same command: the second exits 2 at once.
+
+    It names the URDF's content (reference: the fingerprint of the unedited file) and starts
+    no node; the old arm's recordings are kept.
+    """
+    env = node_env(ros_workspace, fault_domain, tmp_path / 'ros_log')
+    shutil.copy(REPO / 'config' / 'paper_arm.urdf', tmp_path / 'paper_arm.urdf')
+    document = yaml.safe_load((REPO / 'config' / 'paper_urdf.yaml').read_text())
+    for section, values in SHORT.items():
+        document['/**']['ros__parameters'][section].update(values)
+    config = tmp_path / 'short_urdf.yaml'
+    config.write_text(yaml.safe_dump(document, sort_keys=False))
+    runs = Study(tmp_path, env, config)
+    try:
+        start = time.monotonic()
+        runs.launch()
+        code, seconds = runs.finish(start)
+        assert code == 0, runs.output()[-3000:]
+        report(pytestconfig, f'\nURDF study over ROS ({TRIALS} trials): {seconds:.1f} s')
+        heavier_link2(tmp_path / 'paper_arm.urdf')
+        start = time.monotonic()
+        runs.launch()
+        code, seconds = runs.finish(start)
+    finally:
+        runs.stop()
+    note(pytestconfig, 'a rerun after the URDF was edited (the whole run)', code, seconds)
+    output = runs.output()
+    assert code == 2 and seconds < EXIT_S, output
+    assert (f'error: {runs.bags} holds another study (robot.urdf content '
+            f'({tmp_path}/paper_arm.urdf): sha256 ') in output, output
+    assert 'starting ' not in output
+    assert len(kept_recordings(runs.bags)) == TRIALS  # the old arm's, untouched
+
+
+def test_a_folder_another_study_holds_is_refused_fresh_or_not(ros_workspace, fault_domain,
+                                                              tmp_path, pytestconfig):
+    """A bags folder whose lock another process holds (a child here) is refused at once.
+
+    By the launcher, with and without --fresh, and by the supervisor alone with fresh:=true,
+    each naming the holder's pid; nothing is removed.
+    """
+    from ros_fixtures import NodeProcesses
+
+    env = node_env(ros_workspace, fault_domain, tmp_path / 'ros_log')
+    runs = Study(tmp_path, env, write_short_config(tmp_path / 'short.yaml'))
+    runs.bags.mkdir(parents=True)
+    (runs.bags / 'notes.txt').write_text('kept')
+    nodes = NodeProcesses(ros_workspace, env, tmp_path / 'nodes')
+    with holding(runs.bags) as pid:
+        refused = f'{runs.bags} is in use by another study (pid {pid}, which holds'
+        try:
+            for options in ([], ['--fresh']):
+                start = time.monotonic()
+                runs.launch(*options)
+                code, seconds = runs.finish(start)
+                note(pytestconfig, f'a held bags folder {" ".join(options)}(the whole run)',
+                     code, seconds)
+                assert code == 2 and seconds < EXIT_S, runs.output()
+                assert refused in runs.output() and 'starting ' not in runs.output()
+            dlcc = nodes.start('dlcc', f'bags:={runs.root / "bags"}', 'fresh:=true',
+                               f'out:={tmp_path / "out"}', params_file=runs.config)
+            code = dlcc.popen.wait(STUDY_S)
+        finally:
+            runs.stop()
+            remaining = nodes.stop_all()
+    assert not remaining
+    assert code == 2, dlcc.output()
+    assert refused in dlcc.output() and 'waiting' not in dlcc.output()
+    assert sorted(p.name for p in runs.bags.iterdir()) == ['notes.txt', 'study.lock']
 
 
 # -- bad input before any work -------------------------------------------------------------------

@@ -4,17 +4,21 @@ References: the folder listing at each stage, the independent `rosbags` reader f
 and a writer process killed with SIGKILL mid-recording (the fault the design is for).
 """
 
+import errno
 import os
 from pathlib import Path
 import signal
 import subprocess
 import sys
+import time
 
 import pytest
 from rosbags.rosbag2 import Reader
 
+from fjr_dlcc import recorder
 from fjr_dlcc.cdr import encode_clock
 from fjr_dlcc.recorder import BagWriter, partial_directory, remove_partial_recordings
+from fjr_sim.files import WriteError
 
 REPO = Path(__file__).resolve().parent.parent
 PERIOD_NS = 1_000_000
@@ -70,7 +74,8 @@ def test_a_recording_whose_finish_fails_keeps_its_temporary_name(tmp_path, monke
         raise OSError(28, 'No space left on device')
 
     monkeypatch.setattr(bag._mcap, 'finish', disk_full)
-    with pytest.raises(OSError, match='No space left'):
+    with pytest.raises(WriteError, match=f'^cannot write {directory}: No space left on device; '
+                                         'free space on its file system'):
         bag.close()
     assert not directory.exists()
     assert partial_directory(directory).is_dir()
@@ -117,9 +122,55 @@ def test_cleanup_removes_only_fjr_temporary_folders_of_dead_writers(tmp_path):
         (removed / 'a_0.mcap').write_bytes(b'')
         (kept[1] / 'notes.txt').write_text('mine')
         (tmp_path / f'f.partial-{dead_pid}').write_text('a file, not a folder')
-        assert remove_partial_recordings(tmp_path) == [removed]
+        reused = tmp_path / f'g.partial-{alive.pid}'  # an hour old: not the live process's
+        reused.mkdir()
+        (reused / 'g_0.mcap').write_bytes(b'')
+        hour_ago = time.time() - 3600.0
+        os.utime(reused, (hour_ago, hour_ago))
+        assert remove_partial_recordings(tmp_path) == [removed, reused]
         assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
             [p.name for p in kept] + [f'f.partial-{dead_pid}'])
     finally:
         alive.communicate(timeout=30)
     assert remove_partial_recordings(tmp_path / 'missing') == []
+
+
+class FullFile:
+    """A file on a file system that fills up after `room` bytes: then writes fail (ENOSPC)."""
+
+    def __init__(self, f, room):
+        self._f, self._room = f, room
+
+    def write(self, data):
+        if len(data) > self._room:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        self._room -= len(data)
+        return self._f.write(data)
+
+    def tell(self):
+        return self._f.tell()
+
+    def flush(self):
+        self._f.flush()
+
+    def close(self):
+        self._f.close()
+
+
+@pytest.mark.parametrize('room', [0, 4096])
+def test_a_full_disk_names_the_recording(tmp_path, monkeypatch, room):
+    """ENOSPC as the MCAP header (no room) or a later chunk is written.
+
+    A WriteError naming the recording, and no folder of its name.
+    """
+    directory = tmp_path / 'link_fl_000_0.000000kg'
+    monkeypatch.setattr(recorder, 'open', lambda path, mode: FullFile(open(path, mode), room),
+                        raising=False)
+    with pytest.raises(WriteError) as caught:
+        with BagWriter(directory, {'method': 'link_fl'}, chunk_size=1024) as bag:
+            bag.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
+            for k in range(2000):
+                bag.write('/clock', encode_clock(k * PERIOD_NS), k * PERIOD_NS)
+    assert str(caught.value).startswith(f'cannot write {directory}: No space left on device; '
+                                        'free space on its file system')
+    assert not directory.exists()
