@@ -49,6 +49,7 @@ def law_function(chain, gravity, method):
     return compiled(law_definition(chain, gravity, method))
 
 
+@functools.lru_cache(maxsize=32)
 def law_definition(chain, gravity, method):
     """The law Function before compilation (it runs in CasADi's virtual machine)."""
     arm = symbolic_arm(chain, gravity)
@@ -77,8 +78,13 @@ def chunk_function(chain, gravity, method, substeps, delay, noisy, quantize):
     return compiled(chunk_definition(chain, gravity, method, substeps, delay, noisy, quantize))
 
 
+@functools.lru_cache(maxsize=32)
 def chunk_definition(chain, gravity, method, substeps, delay, noisy, quantize):
-    """The chunk Function before compilation (it runs in CasADi's virtual machine)."""
+    """The chunk Function before compilation (it runs in CasADi's virtual machine).
+
+    Kept: fjr_dlcc.fingerprint hashes its C text before the study compiles it, and building
+    the definition is what costs (bench/fingerprint_cost.py).
+    """
     arm = symbolic_arm(chain, gravity)
     n, spec = arm.n, law(method)
     width = 4 * n

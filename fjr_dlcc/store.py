@@ -21,7 +21,7 @@ import tempfile
 import numpy as np
 
 from fjr_dlcc import fingerprint
-from fjr_dlcc.folder_lock import FolderInUseError, check_free, hold
+from fjr_dlcc.folder_lock import LOCK_FILE, FolderInUseError, check_free, hold
 from fjr_sim import files
 
 TRIALS, DRAWS = 'trials', 'draws'
@@ -51,14 +51,25 @@ def check_writable(folder, what='output folder'):
 
 
 def remove_outputs(folder):
-    """Delete what a study wrote in `folder` (OUTPUT_PATTERNS, trials/, draws/, study.yaml)."""
+    """Delete what a study wrote in `folder` (OUTPUT_PATTERNS, trials/, draws/, study.yaml).
+
+    Nothing is deleted if a folder among them is held by another study (a study run into
+    `<folder>/poles_-5` itself): OutputFolderError names it.
+    """
     folder = Path(folder)
-    for pattern in (*OUTPUT_PATTERNS, TRIALS, DRAWS, fingerprint.FILE):
-        for path in folder.glob(pattern):
-            if path.is_dir() and not path.is_symlink():
-                shutil.rmtree(path)
-            else:
-                path.unlink()
+    paths = [path for pattern in (*OUTPUT_PATTERNS, TRIALS, DRAWS, fingerprint.FILE)
+             for path in folder.glob(pattern)]
+    trees = [path for path in paths if path.is_dir() and not path.is_symlink()]
+    try:
+        for lock in (lock for tree in trees for lock in tree.rglob(LOCK_FILE)):
+            check_free(lock.parent)
+    except FolderInUseError as error:
+        raise OutputFolderError(str(error)) from None
+    for path in paths:
+        if path in trees:
+            shutil.rmtree(path)
+        else:
+            path.unlink()
 
 
 def _refusal(folder, document):

@@ -510,7 +510,7 @@ def test_a_folder_another_study_holds_is_refused_fresh_or_not(ros_workspace, fau
                 start = time.monotonic()
                 runs.launch(*options)
                 code, seconds = runs.finish(start)
-                note(pytestconfig, f'a held bags folder {" ".join(options)}(the whole run)',
+                note(pytestconfig, f'a held bags folder {" ".join(options)} (the whole run)',
                      code, seconds)
                 assert code == 2 and seconds < EXIT_S, runs.output()
                 assert refused in runs.output() and 'starting ' not in runs.output()

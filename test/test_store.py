@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 import pytest
-from test_folder_lock import child_env, wait_until_held
+from test_folder_lock import child_env, holding, wait_until_held
 import yaml
 
 from fjr_controller.trial import run_trial
@@ -241,3 +241,16 @@ def test_a_second_study_into_a_running_studys_folder_is_refused(paper_config, un
             first.communicate()
     assert first.returncode == 0, stderr
     assert json.loads((out / 'summary.json').read_text()) == uninterrupted
+
+
+def test_fresh_removes_nothing_when_a_study_runs_inside_the_folder(paper_config, tmp_path):
+    """A study run into <out>/poles_-5 itself: --fresh of <out> is refused, naming it."""
+    (tmp_path / 'summary.json').write_text('{}')
+    inner = tmp_path / 'poles_-5'
+    inner.mkdir()
+    with holding(inner) as pid:
+        with pytest.raises(OutputFolderError, match=f'{inner} is in use by another study '
+                                                    rf'\(pid {pid},'):
+            claim(tmp_path, paper_config, fresh=True, kind='pole sweep -5')
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['poles_-5', 'study.lock',
+                                                          'summary.json']
