@@ -46,6 +46,16 @@ def _in_use(folder, path):
         'what a running study writes)')
 
 
+def _lock(fd, kind, folder, path):
+    """Take lock `kind` on `fd` at once; FolderInUseError if another holds it."""
+    try:
+        fcntl.flock(fd, kind | fcntl.LOCK_NB)
+    except BlockingIOError:
+        raise _in_use(folder, path) from None
+    except OSError as error:  # a file system without locks
+        raise files.write_error(error, path) from error
+
+
 class FolderLock:
     """One hold of a folder's lock; `release` (or leaving a `with` block) lets it go."""
 
@@ -84,15 +94,11 @@ def hold(folder):
     with files.writing(path):
         fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
     try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        os.close(fd)
-        raise _in_use(folder, path) from None
-    try:
+        _lock(fd, fcntl.LOCK_EX, folder, path)
         with files.writing(path):
             os.ftruncate(fd, 0)
             os.pwrite(fd, f'{os.getpid()}\n'.encode(), 0)
-    except OSError:
+    except (OSError, FolderInUseError):
         os.close(fd)
         raise
     _held[key] = [fd, 1]
@@ -110,8 +116,6 @@ def check_free(folder):
     except FileNotFoundError:
         return
     try:
-        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
-    except BlockingIOError:
-        raise _in_use(folder, path) from None
+        _lock(fd, fcntl.LOCK_SH, folder, path)
     finally:
         os.close(fd)  # also releases the shared lock just taken
