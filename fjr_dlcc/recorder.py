@@ -408,8 +408,10 @@ class BagWriter:
             raise ValueError(f'times must be ≥ 0 ns; got log {log_time_ns}, '
                              f'publish {publish_time_ns} on {name!r}')
         self._check_open()
-        with self._writing():
+        try:  # not `with self._writing()`: this is the hot path
             self._mcap.add_message(topic.channel_id, log_time_ns, data, publish_time_ns)
+        except OSError as error:
+            raise files.write_error(error, self.directory) from error
         topic.message_count += 1
         self._count += 1
         if self._start_ns is None:
