@@ -42,13 +42,14 @@ os.environ.setdefault('MPLBACKEND', 'Agg')
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-import yaml  # noqa: E402
+
 
 from fjr_controller.trial import run_trial, setup_trial  # noqa: E402
 from fjr_controller.verdict import evaluate  # noqa: E402
 from fjr_dlcc.launch_study import start, stop  # noqa: E402  (no rclpy at import)
 from fjr_dlcc.study import TrialRecord, method_config, run_and_report  # noqa: E402
 from fjr_sim.params import load_config  # noqa: E402
+from fjr_sim.params_yaml import dump_yaml, load_yaml  # noqa: E402
 
 LOG_LINE = re.compile(r'\[(\w+)\] \[(\d+\.\d+)\] \[([\w.]+)\]: (.*)')
 FINISHED = re.compile(r'run (\d+): trial finished after (\d+) steps')
@@ -203,9 +204,9 @@ def lockstep(top, env, config_path, methods, payload, repeat):
 
 def write_config(source, target, study_changes):
     """Copy the parameters file `source` to `target` with `study.*` changed."""
-    data = yaml.safe_load(Path(source).read_text())
+    data = load_yaml(Path(source).read_text())
     data['/**']['ros__parameters']['study'].update(study_changes)
-    Path(target).write_text(yaml.safe_dump(data, sort_keys=False))
+    Path(target).write_text(dump_yaml(data, sort_keys=False))
     return target
 
 

@@ -44,6 +44,7 @@ from fjr_sim import __version__
 from fjr_sim import robot as robots
 from fjr_sim.compiled import cache_key
 from fjr_sim.params import ConfigError
+from fjr_sim.params_yaml import dump_yaml, load_yaml
 from fjr_sim.plant_step import plant_step_definition
 
 FILE = 'study.yaml'
@@ -173,7 +174,7 @@ def fingerprint(config, kind=''):
 
 def document_text(document):
     """study.yaml's text of `document` (floats exact)."""
-    return HEADER + yaml.safe_dump(document, sort_keys=False, allow_unicode=True)
+    return HEADER + dump_yaml(document, sort_keys=False, allow_unicode=True)
 
 
 def read(path):
@@ -186,7 +187,7 @@ def read(path):
     if not path.exists():
         return None
     try:
-        document = yaml.safe_load(path.read_text(encoding='utf-8'))
+        document = load_yaml(path.read_text(encoding='utf-8'))
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as error:
         raise ConfigError(f'{path} cannot be read ({error})') from None
     section = document.get(SECTION) if isinstance(document, dict) else None

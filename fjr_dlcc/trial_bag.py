@@ -29,11 +29,11 @@ from fjr_dlcc.cdr import (
     encode_string,
 )
 from fjr_dlcc.recorder import BagWriter, QosProfile
-from fjr_dlcc.store import config_yaml
 from fjr_dlcc.tf import encode_tf, frames, link_poses
 from fjr_sim import __version__, protocol
 from fjr_sim.markers import DESIRED_PATH, TIP
 from fjr_sim.params import UNCERTAIN
+from fjr_sim.params_yaml import dump_yaml
 from fjr_sim.topics import (
     CLOCK_TOPIC,
     COMMAND_TOPIC,
@@ -75,6 +75,11 @@ class Recorded(NamedTuple):
     clock: list
     diagnostics: list  # the plant's end-of-trial DiagnosticArray
     trial: object  # fjr_controller.trial.Trial
+
+
+def config_yaml(config):
+    """The Config as a ROS 2 parameters file (floats exact), for a recording's metadata."""
+    return dump_yaml({'/**': {'ros__parameters': config.to_dict()}}, sort_keys=False)
 
 
 def verdict_data(record):
