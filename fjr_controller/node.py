@@ -76,6 +76,9 @@ class ControllerNode(Node):
             description="payload the arm carries [kg], used by the controller's model when "
                         'controller.model_knows_payload, range [0, inf)',
             floating_point_range=[FloatingPointRange(from_value=0.0, to_value=LARGEST)]))
+        declare(self, 'request', '', ParameterDescriptor(
+            description="a supervisor's id of the next ~/reset: its reset status reports it, so "
+                        'that the supervisor tells its own reset from any other'))
         accept_integers_for_doubles(self)
         self.add_on_set_parameters_callback(refusing_invalid(self._build))
         self._instance = f'{self.get_fully_qualified_name()}#{secrets.token_hex(4)}'
@@ -133,6 +136,7 @@ class ControllerNode(Node):
         self._t0 = None
         self._publish_status(OK, 'reset', {
             'event': protocol.RESET, 'tag': self.tag, 'generation': self._generation,
+            'request': self.get_parameter('request').value,
             'method': self._method, 'gains': list(self._gains), 'payload_kg': payload,
             'rotor_joints': list(self._rotors or rotor_names(self._joints)), 'settings': digest,
             'state_publishers': self._state_sub.get_publisher_count(),

@@ -68,13 +68,20 @@ class Capture:
         with self.changed:
             return self.changed.wait_for(predicate, timeout)
 
-    def plant_status(self, event, run=None):
-        """(status, values) of the first fjr/plant status `event` (of `run`), or None."""
-        for kind, status, values in self.plant:
-            if kind == event and (run is None or values.get('run') == str(run)):
-                return status, values
-        return None
+    def plant_statuses(self, event, **values):
+        """[(status, values)] of the fjr/plant statuses `event` with these values, in order."""
+        return _matching(self.plant, event, values)
 
-    def controller_statuses(self, event):
-        """[(status, values)] of the fjr/controller statuses `event`, in order."""
-        return [(status, values) for kind, status, values in self.controller if kind == event]
+    def plant_status(self, event, **values):
+        """(status, values) of the first fjr/plant status `event` with these values, or None."""
+        found = self.plant_statuses(event, **values)
+        return found[0] if found else None
+
+    def controller_statuses(self, event, **values):
+        """[(status, values)] of the fjr/controller statuses `event` with these values."""
+        return _matching(self.controller, event, values)
+
+
+def _matching(entries, event, wanted):
+    return [(status, values) for kind, status, values in entries if kind == event
+            and all(values.get(k) == str(v) for k, v in wanted.items())]

@@ -21,6 +21,7 @@ A trial is a handshake, a run and a check, all on structured data (fjr_sim.proto
    again with a fresh handshake); any other end is a fault (TrialError).
 """
 
+import secrets
 import time
 from typing import NamedTuple
 
@@ -100,34 +101,38 @@ class SimulatedPlant:
         config, payload = setup.config, setup.payload
         names = self._sup.calls.names
         joints = setup.chain.joints
+        request = secrets.token_hex(6)  # tells this trial's statuses from any other's
         controller = [*section_parameters(config, CONTROLLER_SECTIONS),
                       Parameter('payload', value=payload),
                       Parameter('rotor_joints', Parameter.Type.STRING_ARRAY,
-                                list(rotor_names(joints)))]
+                                list(rotor_names(joints))),
+                      Parameter('request', value=request)]
         asked = {names['controller']: {p.name: p.value for p in controller}}
         self._sup.asked = asked
         self._sup.calls.set_atomically('controller', controller, 'controller parameters')
-        tag, resets = self._reset_controller(capture, {
+        tag, resets = self._reset_controller(capture, request, {
             'method': config.controller.method, 'gains': protocol.text(list(setup.gains)),
             'payload_kg': protocol.text(payload),
             'rotor_joints': protocol.text(list(rotor_names(joints))),
             'settings': _digest(config, CONTROLLER_SECTIONS)})
         plant = [*section_parameters(config, PLANT_SECTIONS), Parameter('payload', value=payload),
                  Parameter('initial_state', Parameter.Type.DOUBLE_ARRAY, list(setup.x0)),
-                 Parameter('mode', value='lockstep'), Parameter('command_source', value=tag)]
+                 Parameter('mode', value='lockstep'), Parameter('command_source', value=tag),
+                 Parameter('request', value=request)]
         asked[names['plant']] = {p.name: p.value for p in plant}
         self._sup.calls.set_atomically('plant', plant, 'plant parameters')
         self._trigger('plant', 'reset', 'plant reset')
         self._sup.wait_for_capture(not config.sensing.exact, self._sup.match_s())
-        run_id, start = self._start(capture, {
+        run_id, start = self._start(capture, request, {
             'payload_kg': protocol.text(payload), 'initial_state': protocol.text(list(setup.x0)),
             'mode': 'lockstep', 'command_source': tag,
             'settings': _digest(config, PLANT_SECTIONS)})
-        stopped_for, end = self._watch(capture, run_id, tag, resets, trial_timeout)
+        ours = (request, resets)  # the controller resets of this trial: its request, how many
+        stopped_for, end = self._watch(capture, run_id, tag, ours, trial_timeout)
         values = end[1]
         kind, steps = values.get('end', ''), int(values.get('steps', '0'))
         ran = self._messages(capture, setup, kind, steps, tag)
-        interference = self._interference(capture, setup, ran, values, tag, resets, start, asked)
+        interference = self._interference(capture, setup, ran, values, tag, ours, start, asked)
         if kind == protocol.INTERFERED or (kind == protocol.STOPPED and stopped_for is None):
             interference.insert(0, values.get('interference') or 'another node called ~/stop')
         elif kind == protocol.STOPPED and stopped_for[0] == protocol.INTERFERED:
@@ -163,23 +168,24 @@ class SimulatedPlant:
             raise TrialError(f'{what} refused: {message}')
         return message
 
-    def _reset_controller(self, capture, asked):
+    def _reset_controller(self, capture, request, asked):
         """(tag, our reset count): reset until the controller's endpoints are matched.
 
-        Its `reset` status must report `asked` applied (texts); a reset status beyond ours
-        (another node's reset) makes the trial interfered.
+        Its `reset` status of `request` must report `asked` applied (texts); more such statuses
+        than resets asked for (another node reset it after the request was set) make the trial
+        interfered.
         """
         deadline = time.monotonic() + self._sup.match_s()
         resets = 0
         while True:
             self._trigger('controller', 'reset', 'controller reset')
             resets += 1
-            if not capture.wait(lambda n=resets: len(
-                    capture.controller_statuses(protocol.RESET)) >= n, SERVICE_TIMEOUT_S):
+            if not capture.wait(lambda n=resets: len(capture.controller_statuses(
+                    protocol.RESET, request=request)) >= n, SERVICE_TIMEOUT_S):
                 raise TrialError('the controller reported no reset status within '
                                  f'{SERVICE_TIMEOUT_S:g} s {self._sup.activity} (not an fjr '
                                  'controller?)')
-            statuses = capture.controller_statuses(protocol.RESET)
+            statuses = capture.controller_statuses(protocol.RESET, request=request)
             if len(statuses) > resets:
                 raise InterferedError(f'another node reset the controller {self._sup.activity}')
             values = statuses[-1][1]
@@ -198,10 +204,11 @@ class SimulatedPlant:
                                  f'{values["command_subscribers"]} command subscriber(s)')
             time.sleep(MATCH_POLL_S)
 
-    def _start(self, capture, asked):
+    def _start(self, capture, request, asked):
         """(run id, start values): start once the plant's endpoints are matched.
 
-        Its `start` status must report `asked` (texts) applied.
+        Its `start` status of `request` must report `asked` (texts) applied; a second one
+        (another node started it after the request was set) makes the trial interfered.
         """
         deadline = time.monotonic() + self._sup.match_s()
         while True:
@@ -211,13 +218,13 @@ class SimulatedPlant:
             if not message.startswith('not ready') or time.monotonic() > deadline:
                 raise TrialError(f'plant start refused {self._sup.activity}: {message}')
             time.sleep(MATCH_POLL_S)
-        if not capture.wait(lambda: capture.plant_status(protocol.START) is not None,
-                            SERVICE_TIMEOUT_S):
+        if not capture.wait(lambda: capture.plant_status(protocol.START, request=request)
+                            is not None, SERVICE_TIMEOUT_S):
             raise TrialError(f'the plant reported no start status within {SERVICE_TIMEOUT_S:g} '
                              f's {self._sup.activity} (not an fjr plant?)')
-        values = capture.plant_status(protocol.START)[1]
+        values = capture.plant_status(protocol.START, request=request)[1]
         self._started += 1
-        if len([e for e in capture.plant if e[0] == protocol.START]) > 1:
+        if len(capture.plant_statuses(protocol.START, request=request)) > 1:
             self._trigger('plant', 'stop', 'plant stop')
             raise InterferedError(f'another node started the plant {self._sup.activity}')
         differences = applied_differences('the plant', asked, values)
@@ -229,7 +236,7 @@ class SimulatedPlant:
 
     # -- the run -------------------------------------------------------------------------------
 
-    def _watch(self, capture, run_id, tag, resets, trial_timeout):
+    def _watch(self, capture, run_id, tag, ours, trial_timeout):
         """(why the supervisor stopped it or None, the plant's end (status, values)).
 
         The supervisor stops the plant for a `refused` or `joint_names` status of the
@@ -239,17 +246,17 @@ class SimulatedPlant:
         seen, stopped_for = -1, None
 
         def news():
-            return (capture.plant_status(protocol.END, run_id) is not None
-                    or (stopped_for is None and self._problem(capture, tag, resets) is not None))
+            return (capture.plant_status(protocol.END, run=run_id) is not None
+                    or (stopped_for is None and self._problem(capture, tag, ours) is not None))
 
         while True:
             capture.wait(news, WATCH_S)
-            end = capture.plant_status(protocol.END, run_id)
+            end = capture.plant_status(protocol.END, run=run_id)
             if end is not None:
                 return stopped_for, end
             self._sup.check_signals()
             now = time.monotonic()
-            problem = self._problem(capture, tag, resets) if stopped_for is None else None
+            problem = self._problem(capture, tag, ours) if stopped_for is None else None
             if problem is None and stopped_for is None and now - start > trial_timeout:
                 problem = ('timeout', f'the trial took more than trial_timeout = '
                                       f'{trial_timeout:g} s')
@@ -275,17 +282,17 @@ class SimulatedPlant:
                 # Else the plant's command_timeout ends it (a law that sends nothing says why).
                 last_progress = time.monotonic()
 
-    def _problem(self, capture, tag, resets):
+    def _problem(self, capture, tag, ours):
         """Why the run must stop now, or None.
 
         (event, values) of the controller's first `refused` or `joint_names` status of `tag`;
-        ('interfered', what) for a parameter event no request explains or a reset status
-        beyond the supervisor's `resets`.
+        ('interfered', what) for a parameter event no request explains or more reset statuses
+        of the trial's request than the supervisor's resets (`ours`: request, count).
         """
         for kind, _, values in capture.controller:
             if kind in (protocol.REFUSED, protocol.JOINT_NAMES) and values.get('tag') == tag:
                 return kind, values
-        if len(capture.controller_statuses(protocol.RESET)) > resets:
+        if len(capture.controller_statuses(protocol.RESET, request=ours[0])) > ours[1]:
             return protocol.INTERFERED, 'another node reset the controller'
         changes = unexplained_changes(capture.parameter_events, self._sup.asked)
         return (protocol.INTERFERED, changes[0]) if changes else None
@@ -317,7 +324,7 @@ class SimulatedPlant:
 
     # -- the check -----------------------------------------------------------------------------
 
-    def _interference(self, capture, setup, ran, values, tag, resets, start, asked):
+    def _interference(self, capture, setup, ran, values, tag, ours, start, asked):
         """What another node did to this trial (texts); [] if nothing."""
         steps = int(values.get('steps', '0'))
         out = []
@@ -330,16 +337,16 @@ class SimulatedPlant:
         if len(capture.states) > steps + 1:
             out.append(f'{len(capture.states)} states arrived on /joint_states for the '
                        f'{steps + 1} of the plant')
-        ours = len(tags) - sum(1 for t in tags if t != tag)
-        if ours > steps + 1:
-            out.append(f'the controller sent {ours} commands for {steps + 1} states (it answered '
-                       'states of another node)')
+        answers = len(tags) - sum(1 for t in tags if t != tag)
+        if answers > steps + 1:
+            out.append(f'the controller sent {answers} commands for {steps + 1} states (it '
+                       'answered states of another node)')
         if len(ran.states) < steps + 1 or len(ran.true_states) < steps + 1:
             out.append(f'only {len(ran.states)} of the {steps + 1} states arrived here')
         if self._started > 1 and int(start.get('resets', '1')) > 1:
             out.append(f'the plant was reset {start["resets"]} times before this trial, once by '
                        'the supervisor')
-        if len(capture.controller_statuses(protocol.RESET)) > resets:
+        if len(capture.controller_statuses(protocol.RESET, request=ours[0])) > ours[1]:
             out.append('another node reset the controller during the trial')
         clocks = foreign_clocks([decode_clock(raw) for raw in capture.clock], setup.period_ns,
                                 steps * setup.period_ns)

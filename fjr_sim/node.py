@@ -124,6 +124,9 @@ class PlantNode(Node):
             description='tag (layout.dim[0].label) of the only commands a trial integrates, '
                         "the controller's <node name>#<instance>; a command from any other "
                         'publisher is counted and named in /diagnostics; empty: accept any'))
+        declare(self, 'request', '', ParameterDescriptor(
+            description="a supervisor's id of the next trial: its start status reports it, so "
+                        'that the supervisor tells its own start from any other'))
         accept_integers_for_doubles(self)
         self._validate = refusing_invalid(self._settings)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -273,7 +276,8 @@ class PlantNode(Node):
         self._publish_status(OK, 'trial started', {
             'event': protocol.START, 'run': self._run_id, 'payload_kg': self._payload,
             'initial_state': list(self._plant.state), 'mode': self._mode,
-            'command_source': self._source, 'settings': self._digest, 'resets': self._resets})
+            'command_source': self._source, 'settings': self._digest, 'resets': self._resets,
+            'request': self.get_parameter('request').value})
         self._resets = 0
         self.get_logger().info(f'run {self._run_id} started: payload {self._payload:g} kg')
         if self._mode == 'free_running':

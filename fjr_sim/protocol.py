@@ -5,13 +5,15 @@ A supervisor learns what a node did from these structured statuses, never from l
 `fjr/plant` (hardware_id fjr_sim), key `event`:
   * `start`: a trial began. `run` (its id), what the plant applied: `payload_kg`,
     `initial_state` (JSON list), `mode`, `command_source`, `settings` (settings_digest of its
-    configuration sections), and `resets` (calls of ~/reset since the previous start).
+    configuration sections), `resets` (calls of ~/reset since the previous start) and
+    `request` (its `request` parameter: the supervisor's id of the trial).
   * `end`: it ended. `run`, `end` (one of ENDS), `steps`, `sim_time_s`, `rejected_commands`,
     `foreign_commands`, `foreign_publishers`, `interference` (what another node did, or ''),
     `payload_kg`, `command_source`.
 `fjr/controller` (hardware_id fjr_controller), key `event`:
   * `reset`: the law was (re)built. `tag` (the label its commands carry from now on),
-    `generation` (resets since the node started), `method`, `gains` (JSON), `payload_kg`,
+    `generation` (resets since the node started), `request` (its `request` parameter: the
+    supervisor's id of the reset), `method`, `gains` (JSON), `payload_kg`,
     `rotor_joints` (JSON), `settings`, and the endpoints matched so far: `state_publishers`
     (of its /joint_states subscription) and `command_subscribers` (of its command publisher).
   * `refused`: the law gave no command for a state: `tag`, `stamp_ns`, `reason`, `torque`

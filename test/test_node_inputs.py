@@ -11,6 +11,7 @@ the same state.
 
 from pathlib import Path
 import re
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 import pytest
@@ -99,6 +100,9 @@ def test_the_controller_tags_its_commands_and_reports_the_tag_at_reset(ros_nodes
     _, commands = probe.collect(COMMAND_TOPIC, Float64MultiArray)
     _, diagnostics = probe.collect('/diagnostics', DiagnosticArray)
     wait_for_plant_and_controller(probe)
+    probe.trigger('/controller/reset')  # generation 1: the status at start-up may be lost
+    assert probe.spin_until(lambda: any(v['generation'] == '1' for v in controller_statuses(
+        diagnostics, 'reset')))
     generations = []
     for _ in range(2):
         seen = len(controller_statuses(diagnostics, 'reset'))
@@ -113,7 +117,14 @@ def test_the_controller_tags_its_commands_and_reports_the_tag_at_reset(ros_nodes
     assert values['method'] == 'link_fl' and values['payload_kg'] == '0.0'
     assert values['gains'] == '[10000.0, 4000.0, 600.0, 40.0]'
     assert values['rotor_joints'] == '["joint1_rotor", "joint2_rotor"]'
-    assert int(values['state_publishers']) >= 1 and int(values['command_subscribers']) >= 1
+    deadline = time.monotonic() + 30.0  # DDS matches the endpoints after it discovers them
+    while not (int(values['state_publishers']) >= 1 and int(values['command_subscribers']) >= 1):
+        assert time.monotonic() < deadline, f'the endpoints were never matched: {values}'
+        seen = len(controller_statuses(diagnostics, 'reset'))
+        assert probe.trigger('/controller/reset')[0]
+        assert probe.spin_until(lambda n=seen: len(controller_statuses(diagnostics,
+                                                                       'reset')) > n)
+        values = controller_statuses(diagnostics, 'reset')[-1]
     tag = values['tag']
     assert probe.set_parameters('plant', {'command_source': tag})[0].successful
     assert probe.trigger('/plant/reset')[0]
