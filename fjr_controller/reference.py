@@ -10,13 +10,15 @@ import numpy as np
 
 from fjr_sim import robot as robots
 from fjr_sim.clock import sample_blocks, sample_count, sample_time
-from fjr_sim.path import CartesianPath, JointPath
+from fjr_sim.path import BSplinePath, CartesianPath, JointPath
 
 
 def desired_path(spec, robot):
     """The path object of a PathSpec for `robot` (cartesian needs a planar two-joint arm)."""
     if spec.type == 'cartesian':
         return CartesianPath(spec, robots.planar_lengths(robot))
+    if spec.type == 'bspline':
+        return BSplinePath(spec, robots.robot_chain(robot).joints)
     return JointPath(spec, robots.robot_chain(robot).joints)
 
 

@@ -53,6 +53,9 @@ def with_duration(config, duration):
     """`config` with the path run in `duration` [s]: same geometry, time scaled by T0/T."""
     path = config.path
     scale = path.duration / duration
+    if path.type == 'bspline':  # its knots carry the time
+        return replace(config, path=replace(path, knots=tuple(k / scale for k in path.knots),
+                                            duration=float(duration)))
 
     def scaled(coefficients):
         return tuple(c * scale ** i for i, c in enumerate(coefficients))

@@ -125,7 +125,7 @@ def section_defaults(node, section, defaults):
         values.update({k: None for k in PLANAR_ONLY})
     if section == 'path':
         kind = _override(node, 'path.type')
-        if kind == 'joint':
+        if kind in ('joint', 'bspline'):
             values.update({k: () for k in CARTESIAN_ONLY})
         elif kind == 'cartesian':
             values['q'] = ()

@@ -10,12 +10,14 @@ one Config; the fields' schema is fjr_sim.schema.
 """
 
 from dataclasses import MISSING, asdict, dataclass, field, fields
+import itertools
 from pathlib import Path
 
 import yaml
 
 from fjr_controller.spec import ControllerSpec
 from fjr_dlcc.spec import StudySpec
+from fjr_dlcc.task_spec import TaskSpec
 from fjr_sim.clock import sample_count
 from fjr_sim.limits import MAX_CONFIG_BYTES, MAX_SAMPLES, InputFileError, read_bounded_text
 from fjr_sim.params_yaml import load_yaml
@@ -199,7 +201,7 @@ class Motor:
 
 
 ELBOWS = ('positive', 'negative')
-PATH_TYPES = ('cartesian', 'joint')
+PATH_TYPES = ('cartesian', 'joint', 'bspline')
 
 
 @dataclass(frozen=True)
@@ -211,13 +213,16 @@ class PathSpec:
     """
 
     duration: float = number('path duration T, t in [0, T] [s]', **POSITIVE)
-    type: str = choice('cartesian: tip x(t), y(t) of a planar 2-joint arm; joint: q_i(t)',
-                       'cartesian', PATH_TYPES)
+    type: str = choice('cartesian: tip x(t), y(t) of a planar 2-joint arm; joint: q_i(t); '
+                       'bspline: q_i(t) as B-splines', 'cartesian', PATH_TYPES)
     x: tuple = numbers('cartesian: x_d(t) coefficients, ascending powers of t [m, m/s, …]', ())
     y: tuple = numbers('cartesian: y_d(t) coefficients, ascending powers of t [m, m/s, …]', ())
     q: tuple = field(default=(), metadata={
         'doc': 'joint: per URDF joint name, q_d(t) coefficients, ascending powers of t '
-               '[rad, rad/s, …]', 'kind': 'joint_polynomials'})
+               '[rad, rad/s, …]; bspline: its B-spline coefficients [rad]',
+        'kind': 'joint_polynomials'})
+    knots: tuple = numbers('bspline: knot vector, non-decreasing, covering [0, duration]; '
+                           'degree = len(knots) − len(q.<joint>) − 1, at least 5 [s]', ())
     elbow: str = choice('cartesian: sign of the elbow angle q2 along the path', 'positive',
                         ELBOWS)
     singularity_margin: float = number('cartesian: smallest |sin q2| allowed along the path '
@@ -237,10 +242,11 @@ class PathSpec:
                 raise ConfigError('path.q is for path.type = joint (this path is cartesian)')
         else:
             if not self.q:
-                raise ConfigError('path.q is needed for path.type = joint: per joint name, '
-                                  'its polynomial coefficients')
+                raise ConfigError(f'path.q is needed for path.type = {self.type}: per joint '
+                                  'name, its coefficients')
             if self.x or self.y:
                 raise ConfigError('path.x and path.y are for path.type = cartesian')
+        check_bspline(self)
 
     def joint_coefficients(self, joints):
         """path.q's coefficients in the order of `joints`; ConfigError if they do not match."""
@@ -250,6 +256,34 @@ class PathSpec:
                 f'path.q names {", ".join(sorted(given))}; the arm\'s joints are '
                 f'{", ".join(joints)} (give one polynomial per joint)')
         return tuple(given[j] for j in joints)
+
+
+BSPLINE_MIN_DEGREE = 5  # q⁗, which link_fl needs, is then continuous
+
+
+def check_bspline(spec):
+    """Refuse knots on a path that is not a bspline, and a bspline that is not a joint path."""
+    if spec.type != 'bspline':
+        if spec.knots:
+            raise ConfigError(f'path.knots is for path.type = bspline (this path is {spec.type})')
+        return
+    lengths = {len(c) for _, c in spec.q}
+    if len(lengths) != 1:
+        raise ConfigError('path.q: every joint of a bspline path needs as many coefficients '
+                          f'(found {sorted(lengths)})')
+    knots = spec.knots
+    if any(b < a for a, b in itertools.pairwise(knots)):
+        raise ConfigError('path.knots must be non-decreasing')
+    degree = len(knots) - lengths.pop() - 1
+    if degree < BSPLINE_MIN_DEGREE:
+        raise ConfigError(
+            f'path.knots has {len(knots)} values for {len(knots) - degree - 1} coefficients '
+            f'per joint: degree {degree}, below {BSPLINE_MIN_DEGREE} (the 4th derivative link_fl '
+            'needs would not be continuous)')
+    if not knots[degree] <= 0.0 < spec.duration <= knots[-degree - 1]:
+        raise ConfigError(
+            f'path.knots span [{knots[degree]:g}, {knots[-degree - 1]:g}] s, which does not '
+            f'cover the path [0, {spec.duration:g}] s')
 
 
 @dataclass(frozen=True)
@@ -279,6 +313,7 @@ class Config:
     plant_error: PlantError = field(default_factory=PlantError)
     sensing: Sensing = field(default_factory=Sensing)
     robust: Robust = field(default_factory=Robust)
+    task: TaskSpec = field(default_factory=TaskSpec)
 
     def __post_init__(self):
         check_truth(self.robot, self.plant_error, self.robust)
@@ -323,7 +358,7 @@ def check_truth(robot, plant_error, robust):
 
 SECTIONS = {'robot': Robot, 'motor': Motor, 'path': PathSpec, 'controller': ControllerSpec,
             'plant': PlantSpec, 'study': StudySpec, 'plant_error': PlantError,
-            'sensing': Sensing, 'robust': Robust}
+            'sensing': Sensing, 'robust': Robust, 'task': TaskSpec}
 REQUIRED_SECTIONS = ('robot', 'motor', 'path')
 
 

@@ -1,15 +1,17 @@
 """Desired paths and their joint reference up to the 4th derivative.
 
 `cartesian`: tip polynomials x(t), y(t) of a planar two-joint arm, joints by analytic inverse
-kinematics. `joint`: one polynomial per joint; its desired tip is the forward kinematics of the
-desired joint angles. Both evaluate whole arrays of times at once (`jets`): a path is checked at
-every control sample in blocks of numpy operations, not one sample at a time.
+kinematics. `joint`: one polynomial per joint; `bspline`: one B-spline per joint on shared
+knots (fjr_dlcc.optimize writes its optimal path so); the desired tip of both is the forward
+kinematics of the desired joint angles. All evaluate whole arrays of times at once (`jets`): a
+path is checked at every control sample in blocks of numpy operations, not one at a time.
 """
 
 from typing import NamedTuple
 
 import numpy as np
 
+from fjr_sim import bspline
 from fjr_sim.clock import sample_blocks
 from fjr_sim.kinematics import KinematicsError, elbow_cosine, first, inverse_jet, out_of_reach
 
@@ -134,4 +136,20 @@ class JointPath(_SampledPath):
         """Joint reference (5, n, len(t)) at the times t [s] (array); PathError if not finite."""
         with np.errstate(over='ignore', invalid='ignore'):  # refused by _finite
             jets = np.array([[_horner(q[k], t) for q in self._q] for k in range(ORDER + 1)])
+        return _finite(jets, t, 'desired joint path')
+
+
+class BSplinePath(_SampledPath):
+    """The bspline path of a PathSpec: a B-spline on path.knots per joint of `joints`, in order."""
+
+    def __init__(self, spec, joints):
+        self.spec = spec
+        self.knots = np.array(spec.knots)
+        self.coefficients = np.array(spec.joint_coefficients(joints))  # (n, ncp) [rad]
+        self.degree = len(self.knots) - self.coefficients.shape[1] - 1
+
+    def jets(self, t):
+        """Joint reference (5, n, len(t)) at the times t [s] (array); PathError if not finite."""
+        with np.errstate(over='ignore', invalid='ignore'):  # refused by _finite
+            jets = bspline.evaluate(self.knots, self.degree, self.coefficients, t, ORDER)
         return _finite(jets, t, 'desired joint path')

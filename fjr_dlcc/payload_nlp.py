@@ -1,0 +1,231 @@
+"""The largest payload of a rest-to-rest task as an NLP, solved by IPOPT through casadi.Opti.
+
+    maximize m   over the spline coefficients c and m ≥ 0
+    subject to   −(1 − δ) ≤ u_k(c, m) ≤ 1 − δ   every control period k and joint (eq. 9)
+                 |g(q_start, m)|, |g(q_end, m)| ≤ (1 − δ)·τs   (holding torques at rest)
+
+(fjr_dlcc.flat_band gives u; δ is the band margin fjr_dlcc.optimize tightens until the replay
+in the plant passes). The band is a semi-infinite constraint sampled at every control period
+(8,000 of them for 8 s at 1 kHz) while the path has a few hundred degrees of freedom, and
+IPOPT's linear algebra slows down steeply with the rows (about 3 s per iteration at 16,000
+here). So the NLP is solved by exchange: on a working set of periods (a uniform grid and the
+local maxima of |u|), then the band is checked at every period and the local maxima that come
+within NEAR of the bound are added, until no period violates it. The last solve is a relaxation
+of the full problem whose optimum is feasible for it, hence its optimum; its KKT point is the
+full problem's, with zero multipliers for the periods left out (`kkt_residuals` checks this on
+every period).
+
+`least_band_use` solves min ρ s.t. |u_k| ≤ ρ at no payload the same way: a task is feasible in
+its duration iff ρ ≤ 1 − δ (it gives the start when the polynomial is infeasible, and the
+smallest feasible duration by bisection on the sample count).
+"""
+
+import time
+from typing import NamedTuple
+
+import casadi as ca
+import numpy as np
+
+from fjr_dlcc.flat_band import FlatBand
+from fjr_dlcc.nlp_callbacks import ExactConstraints
+from fjr_sim import bspline
+
+NEAR = 0.001  # local maxima of |u| within this of the bound join the working set [-]
+FEASIBILITY = 1e-8  # the band may be exceeded by this at a period left out [-]
+MAX_ROUNDS = 40
+GRID_PER_COEFFICIENT = 4  # periods of the first working set per spline coefficient [-]
+IPOPT = {'ipopt.tol': 1e-8, 'ipopt.constr_viol_tol': 1e-9, 'ipopt.max_iter': 1000,
+         'ipopt.print_level': 0, 'ipopt.sb': 'yes', 'print_time': False}
+WARM = {'ipopt.warm_start_init_point': 'yes', 'ipopt.mu_init': 1e-7,
+        'ipopt.warm_start_bound_push': 1e-9, 'ipopt.warm_start_mult_bound_push': 1e-9}
+SOLVED = ('Solve_Succeeded', 'Solved_To_Acceptable_Level')
+
+
+class Problem:
+    """A task's transcription: q_start → q_end [rad] in samples·period_ns, B-spline of `degree`.
+
+    `arm` is the symbolic model, `p0` and `p1` its parameter vectors at 0 and 1 kg, `motor`
+    [tau_stall (n), w_noload (n)]; the knots split [0, T] into `segments` equal spans.
+    """
+
+    def __init__(self, arm, p0, p1, motor, q_start, q_end, segments, degree, period_ns,
+                 samples):
+        self.duration = samples * period_ns / 1e9
+        self.segments, self.degree, self.period_ns, self.samples = (
+            segments, degree, period_ns, samples)
+        self.knots = bspline.clamped_knots(self.duration, segments, degree)
+        self._args = (arm, p0, p1, motor, q_start, q_end, self.knots, degree, period_ns,
+                      samples)
+        self.full = FlatBand(*self._args)
+        n = arm.n
+        self.stall = motor[:n]
+        g0 = [self.full.holding_torque(q, 0.0) for q in (q_start, q_end)]
+        g1 = [self.full.holding_torque(q, 1.0) - g for q, g in zip((q_start, q_end), g0)]
+        self.holding = (np.concatenate(g0), np.concatenate(g1))  # g(q, m) = g0 + m·g1 [N·m]
+
+    def band(self, rows):
+        """The FlatBand that constrains the rows (period, joint) set in `rows` (N × n) only."""
+        periods = np.flatnonzero(rows.any(axis=1))
+        return FlatBand(*self._args, periods=periods, joints=rows[periods])
+
+    def first_rows(self, x):
+        """The first working set (N × n): a uniform grid, both ends, the local maxima of |u(x)|."""
+        N = self.samples
+        stride = max(1, N // (GRID_PER_COEFFICIENT * (self.segments + self.degree)))
+        rows = local_maxima(self.full.utilization(x), 0.0)
+        rows[::stride] = True
+        rows[[0, N - 1]] = True
+        return rows
+
+
+def local_maxima(u, level):
+    """Where |u| (N × n) of a joint is a local maximum in time of at least `level` (a mask)."""
+    a = np.abs(u)
+    padded = np.pad(a, ((1, 1), (0, 0)), constant_values=-np.inf)
+    return (a >= padded[:-2]) & (a >= padded[2:]) & (a >= level)
+
+
+class Round(NamedTuple):
+    """One solve of the exchange on a working set."""
+
+    rows: int  # band rows (period, joint) in the working set
+    iterations: int
+    status: str
+    objective: float  # payload [kg] or least band use [-]
+    worst: float  # largest |u| over every period [-]
+    wall_s: float
+
+
+class Solution(NamedTuple):
+    """What the exchange found."""
+
+    x: np.ndarray  # spline coefficients and payload (fjr_dlcc.flat_band)
+    objective: float  # payload [kg] or least band use ρ [-]
+    success: bool
+    status: str  # IPOPT's return status of the last round
+    rounds: list  # of Round
+    rows: np.ndarray  # the working set of the last round (N × n, boolean)
+    multipliers: np.ndarray  # of the band rows (N × n; 0 outside the working set)
+    other_multipliers: np.ndarray  # of the payload's and holding torques' rows
+    history: dict  # IPOPT's iterates of the last round: obj, inf_pr, inf_du, mu
+
+    @property
+    def iterations(self):
+        """IPOPT iterations over every round."""
+        return sum(r.iterations for r in self.rounds)
+
+
+def _opti_problem(problem, band, constraints, mode, margin):
+    """(opti, x, objective, limit) of the payload or least-band-use NLP on `band`'s rows."""
+    opti = ca.Opti()
+    x = opti.variable(band.x_size)
+    u = constraints.function(x)
+    m = x[-1]
+    if mode == 'payload':
+        limit = 1.0 - margin
+        opti.subject_to(opti.bounded(-limit, u, limit))
+        opti.subject_to(m >= 0.0)
+        g0, g1 = problem.holding
+        stall = np.tile(problem.stall, 2)
+        moving = np.flatnonzero(g1 != 0.0)
+        if moving.size:  # a holding torque that does not depend on m is checked by the caller
+            opti.subject_to(opti.bounded(-limit, (g0[moving] + m * g1[moving])
+                                         / stall[moving], limit))
+        opti.minimize(-m)
+        return opti, x, m, limit
+    rho = opti.variable()
+    opti.subject_to(u - rho <= 0.0)
+    opti.subject_to(u + rho >= 0.0)
+    opti.subject_to(m == 0.0)
+    opti.minimize(rho)
+    opti.set_initial(rho, 1.0)
+    return opti, x, rho, rho
+
+
+def exchange(problem, x0, mode='payload', margin=0.0):
+    """Solve the payload NLP ('payload') or the least band use ('band') from x0 by exchange."""
+    x = np.asarray(x0, dtype=float).copy()
+    if mode == 'band':
+        x[-1] = 0.0
+    rows = problem.first_rows(x)
+    rounds, multipliers, other = [], np.zeros(rows.shape), None
+    for _ in range(MAX_ROUNDS):
+        band = problem.band(rows)
+        constraints = ExactConstraints('fjr_band', band)
+        opti, X, objective, limit = _opti_problem(problem, band, constraints, mode, margin)
+        opti.set_initial(X, x)
+        options = dict(IPOPT)
+        count = band.constraint_count
+        if other is not None:
+            options.update(WARM)
+            start = multipliers[rows] if mode == 'payload' else np.concatenate([
+                np.maximum(multipliers[rows], 0.0), np.minimum(multipliers[rows], 0.0)])
+            opti.set_initial(opti.lam_g, np.concatenate([start, other]))
+        opti.solver('ipopt', options)
+        start = time.perf_counter()
+        try:
+            solution = opti.solve()
+            values = solution.value
+        except RuntimeError:  # IPOPT did not converge: its last iterate and status are kept
+            values = opti.debug.value
+        stats = opti.stats()
+        wall = time.perf_counter() - start
+        x = np.asarray(values(X), dtype=float).reshape(-1)
+        lam = np.atleast_1d(np.asarray(values(opti.lam_g), dtype=float).reshape(-1))
+        bound = 1.0 - margin if mode == 'payload' else float(values(limit))
+        u = problem.full.utilization(x)
+        worst = float(np.max(np.abs(u)))
+        status = stats['return_status']
+        rounds.append(Round(count, int(stats['iter_count']), status, float(values(objective)),
+                            worst, wall))
+        multipliers = np.zeros(rows.shape)
+        band_rows = 1 if mode == 'payload' else 2
+        multipliers[rows] = lam[:count] if mode == 'payload' else (lam[:count]
+                                                                   + lam[count:2 * count])
+        other = lam[band_rows * count:]
+        if status not in SOLVED or worst <= bound + FEASIBILITY:
+            break
+        new = local_maxima(u, bound - NEAR) & ~rows
+        if not new.any():  # the worst row is in the set: IPOPT's own tolerance
+            break
+        rows = rows | new
+    return Solution(x, rounds[-1].objective, rounds[-1].status in SOLVED, rounds[-1].status,
+                    rounds, rows, multipliers, other, _history(stats))
+
+
+def _history(stats):
+    """IPOPT's per-iteration record of the last solve (plain lists)."""
+    iterations = stats.get('iterations', {})
+    return {key: [float(v) for v in iterations.get(key, [])]
+            for key in ('obj', 'inf_pr', 'inf_du', 'mu')}
+
+
+def kkt_residuals(problem, solution, margin):
+    """Stationarity, primal infeasibility and complementarity of a payload solution [-].
+
+    Over every period: the periods left out of the working set get zero multipliers. Signs as
+    CasADi's: a positive multiplier pushes against the upper bound.
+    """
+    x = solution.x
+    band = problem.band(solution.rows)
+    rows, cols = band.sparsity()
+    lam = solution.multipliers[solution.rows]
+    gradient = np.zeros(band.x_size)
+    gradient[-1] = -1.0  # of the objective −m
+    gradient += np.bincount(cols, band.jacobian(x) * lam[rows], minlength=band.x_size)
+    other = solution.other_multipliers
+    g0, g1 = problem.holding
+    stall = np.tile(problem.stall, 2)
+    moving = np.flatnonzero(g1 != 0.0)
+    gradient[-1] += other[0] + float(np.dot(other[1:], g1[moving] / stall[moving]))
+    limit = 1.0 - margin
+    u = problem.full.utilization(x)
+    holding = (g0 + x[-1] * g1) / stall
+    primal = max(float(np.max(np.abs(u))) - limit, float(np.max(np.abs(holding))) - limit,
+                 -x[-1], 0.0)
+    values = band.value(x)
+    slack = np.where(lam >= 0.0, limit - values, values + limit)
+    complementarity = max(float(np.max(np.abs(lam) * np.abs(slack))),
+                          abs(other[0] * x[-1]))
+    return {'stationarity': float(np.max(np.abs(gradient))), 'primal': primal,
+            'complementarity': complementarity, 'band_rows': band.constraint_count}
