@@ -310,6 +310,11 @@ class FlatBand:
                + h * (ds[:, k0] - ds[:, k1]) / 12.0)
         return tau.T
 
+    def references(self, x):
+        """The jets [q, q̇, q̈, q⃛, q⁗] (samples × 5n) of the spline, what a law's reference is."""
+        jets = bspline.evaluate(self.knots, self.degree, self.control_points(x), self.times, 4)
+        return jets.transpose(2, 0, 1).reshape(len(self.samples), -1)
+
     def holding_torque(self, q, payload):
         """g(q, m) [N·m] at rest at q (s with q̇ = q̈ = q⃛ = 0)."""
         w = np.concatenate([q, np.zeros(3 * self.n), [payload]])

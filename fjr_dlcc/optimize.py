@@ -224,7 +224,7 @@ class Optimum(NamedTuple):
     solution: object  # fjr_dlcc.payload_nlp.Solution
     margin: float  # the band margin the replay passed with [-]
     replay: object  # fjr_dlcc.open_loop.Replay
-    solves: list  # (margin, payload, IPOPT iterations, replay's utilization, its tip error)
+    solves: list  # per solve: margin, payload, IPOPT iterations, what the replay gave
     start: str  # what the solve started from
 
 
@@ -248,12 +248,15 @@ def payload_with_replay(config, task, problem, x):
         if not solution.success:
             raise OptimizeError(f'IPOPT did not solve the payload NLP ({solution.status}, '
                                 f'band margin {margin:g})')
-        replay = open_loop.replay(config, solution.objective, task.q_start, task.q_end,
-                                  problem.full.torques(solution.x), task.samples)
+        full = problem.full
+        replay = open_loop.make_and_replay(
+            config, solution.objective, task.q_start, task.q_end, full.torques(solution.x),
+            full.states(solution.x), full.references(solution.x))
         solves.append({'margin': margin, 'payload_kg': solution.objective,
                        'iterations': solution.iterations,
                        'replay_max_utilization': replay.max_utilization,
-                       'replay_hold_tip_error_m': replay.hold_tip_error})
+                       'replay_end_tip_error_m': replay.end_tip_error,
+                       'replay_end_speeds_rad_s': replay.end_speeds()})
         if replay.passes(r_p):
             return solution, margin, replay, solves
         excess = max(replay.max_utilization - 1.0, 0.0)
@@ -261,8 +264,8 @@ def payload_with_replay(config, task, problem, x):
         x = solution.x
     raise OptimizeError(
         f'the replayed torques still fail after {MARGIN_ROUNDS} solves (band margin {margin:g}: '
-        f'utilization {replay.max_utilization:.9f}, tip {replay.hold_tip_error * 1e3:.4g} mm '
-        f'from the goal with R_p = {r_p * 1e3:g} mm)')
+        f'utilization {replay.max_utilization:.9f}, tip {replay.end_tip_error * 1e3:.4g} mm '
+        f'from the goal with R_p = {r_p * 1e3:g} mm, speeds {replay.end_speeds()} rad/s)')
 
 
 def prepare(config, segments=None, degree=DEGREE):
@@ -339,6 +342,7 @@ def optimum_entry(config, optimum, polynomial, timing):
     return {
         'fjr_version': __version__, 'config': config.to_dict(), 'feasible': True,
         'payload_kg': solution.objective,
+        'binding': _binding(problem, solution.objective, optimum.margin),
         'task': _task_entry(task, numeric),
         'polynomial': _polynomial_entry(polynomial),
         'start': optimum.start,
@@ -355,12 +359,18 @@ def optimum_entry(config, optimum, polynomial, timing):
             'last_round_iterates': solution.history, **timing},
         'torques': {'period_s': task.period_ns / 1e9, 'names': [f'tau{i}' for i in
                                                                  range(1, n + 1)],
-                    'rows': _floats(problem.full.torques(solution.x))},
+                    'rows': _floats(replay.commands)},
         'states': {'t_s': _floats(problem.full.times), 'names': list(state_names(n)),
                    'rows': _floats(problem.full.states(solution.x))},
-        'open_loop': _replay_entry(replay, problem.full.states(solution.x), n,
-                                   config.study.r_p, task.period_ns / 1e9),
+        'open_loop': _replay_entry(replay, problem.full.states(solution.x), config.study.r_p),
     }
+
+
+def _binding(problem, payload, margin):
+    """What stops a heavier payload: the holding torque at rest, or the band during the motion."""
+    if payload >= problem.holding_limit(1.0 - margin) - 1e-9:
+        return 'the holding torque at rest (a static limit: no path carries more)'
+    return 'the motor band during the motion'
 
 
 def _task_entry(task, numeric):
@@ -375,13 +385,14 @@ def _polynomial_entry(polynomial):
             'bisection_tolerance_kg': rest_polynomial.TOLERANCE}
 
 
-def _replay_entry(replay, planned, n, r_p, period_s):
-    dq, dth = replay.end_speeds(n)
-    deviation = np.max(np.abs(replay.states[:len(planned)] - planned), axis=0)
+def _replay_entry(replay, planned, r_p):
+    n = replay.commands.shape[1]
+    dq, dth = replay.end_speeds()
+    deviation = np.max(np.abs(replay.states - planned), axis=0)
     return {'passed': replay.passes(r_p), 'max_utilization': replay.max_utilization,
-            'end_tip_error_m': replay.end_tip_error, 'hold_tip_error_m': replay.hold_tip_error,
-            'hold_s': (len(replay.states) - 1 - replay.periods) * period_s,
-            'end_link_speed_rad_s': dq, 'end_rotor_speed_rad_s': dth,
+            'end_tip_error_m': replay.end_tip_error, 'end_link_speed_rad_s': dq,
+            'end_rotor_speed_rad_s': dth, 'rest_speed_rad_s': open_loop.REST_SPEED,
+            'max_correction_nm': replay.correction,
             'max_deviation_from_plan': dict(zip(state_names(n), _floats(deviation))),
             'r_p_m': r_p}
 

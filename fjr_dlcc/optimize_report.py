@@ -200,22 +200,23 @@ def write_report(config, document, outcome, polynomial, out):
                 ['9th-order polynomial', kg(poly['payload_kg'], 4) if poly['feasible']
                  else f"infeasible (band use {poly['band_use_unloaded']:.3f} unloaded)"]],
                 'lr'), '',
-            f"Started from {document['start']}. Transcription: {tr['kind']}; degree "
-            f"{tr['degree']}, {tr['segments']} spans, {tr['periods']} periods of "
-            f"{tr['control_period_s'] * 1e3:g} ms, band margin {tr['band_margin']:g}.", '',
+            f"What binds: {document['binding']}. Started from {document['start']}. "
+            f"Transcription: {tr['kind']}; degree {tr['degree']}, {tr['segments']} spans, "
+            f"{tr['periods']} periods of {tr['control_period_s'] * 1e3:g} ms, band margin "
+            f"{tr['band_margin']:g}.", '',
             f"IPOPT: {solver['status']}, {solver['iterations']} iterations in "
             f"{len(solver['rounds'])} exchange rounds ({solver['rounds'][-1]['rows']} band rows "
             f"at the end), {solver['wall_s']:.2f} s wall, {solver['cpu_s']:.2f} s CPU; KKT "
             f"residuals over every period: stationarity {solver['kkt']['stationarity']:.1e}, "
             f"primal {solver['kkt']['primal']:.1e}, complementarity "
             f"{solver['kkt']['complementarity']:.1e}.", '',
-            f"Replayed open loop in the plant from rest: largest utilization "
-            f"{loop['max_utilization']:.6f}; tip {loop['end_tip_error_m'] * 1e6:.3f} µm from "
-            f"the goal at T and at most {loop['hold_tip_error_m'] * 1e6:.3f} µm over the next "
-            f"{loop['hold_s']:g} s holding the goal's torque (R_p = {loop['r_p_m'] * 1e3:g} mm);"
-            f" speeds at T: links {loop['end_link_speed_rad_s']:.2e}, rotors "
-            f"{loop['end_rotor_speed_rad_s']:.2e} rad/s. "
-            + ('Passed.' if loop['passed'] else 'FAILED.'), '',
+            f"The torque table replayed open loop in the plant from rest: largest utilization "
+            f"{loop['max_utilization']:.6f}; at T the tip {loop['end_tip_error_m'] * 1e6:.3f} µm "
+            f"from the goal (R_p = {loop['r_p_m'] * 1e3:g} mm), speeds: links "
+            f"{loop['end_link_speed_rad_s']:.2e}, rotors {loop['end_rotor_speed_rad_s']:.2e} "
+            f"rad/s; largest correction of the period commands "
+            f"{loop['max_correction_nm']:.2e} N·m. " + ('Passed.' if loop['passed'] else
+                                                        'FAILED.'), '',
             image('Link angles', 'optimal_joints.png'), '',
             image('Tip path', 'optimal_tip.png'), '',
             image('Torques against the band', 'optimal_torque.png'), '',

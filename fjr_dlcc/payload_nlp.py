@@ -2,7 +2,8 @@
 
     maximize m   over the spline coefficients c and m ≥ 0
     subject to   −(1 − δ) ≤ u_k(c, m) ≤ 1 − δ   every control period k and joint (eq. 9)
-                 |g(q_start, m)|, |g(q_end, m)| ≤ (1 − δ)·τs   (holding torques at rest)
+                 |g(q_start, m)|, |g(q_end, m)| ≤ (1 − δ)·τs   (holding torques at rest,
+                                                  a bound on m: they are affine in it)
 
 (fjr_dlcc.flat_band gives u; δ is the band margin fjr_dlcc.optimize tightens until the replay
 in the plant passes). The band is a semi-infinite constraint sampled at every control period
@@ -34,7 +35,7 @@ NEAR = 0.001  # local maxima of |u| within this of the bound join the working se
 FEASIBILITY = 1e-8  # the band may be exceeded by this at a period left out [-]
 MAX_ROUNDS = 40
 GRID_PER_COEFFICIENT = 4  # periods of the first working set per spline coefficient [-]
-IPOPT = {'ipopt.tol': 1e-8, 'ipopt.constr_viol_tol': 1e-9, 'ipopt.max_iter': 1000,
+IPOPT = {'ipopt.tol': 1e-6, 'ipopt.constr_viol_tol': 1e-8, 'ipopt.max_iter': 1000,
          'ipopt.print_level': 0, 'ipopt.sb': 'yes', 'print_time': False}
 WARM = {'ipopt.warm_start_init_point': 'yes', 'ipopt.mu_init': 1e-7,
         'ipopt.warm_start_bound_push': 1e-9, 'ipopt.warm_start_mult_bound_push': 1e-9}
@@ -62,6 +63,19 @@ class Problem:
         g0 = [self.full.holding_torque(q, 0.0) for q in (q_start, q_end)]
         g1 = [self.full.holding_torque(q, 1.0) - g for q, g in zip((q_start, q_end), g0)]
         self.holding = (np.concatenate(g0), np.concatenate(g1))  # g(q, m) = g0 + m·g1 [N·m]
+
+    def holding_limit(self, limit):
+        """The largest m [kg] whose holding torques at both ends keep within `limit` [-].
+
+        |g0 + m·g1| ≤ limit·τs at rest (g0 within it: checked first); inf if gravity does not
+        load the joints.
+        """
+        g0, g1 = self.holding
+        stall = limit * np.tile(self.stall, 2)
+        with np.errstate(divide='ignore'):
+            room = np.where(g1 > 0.0, (stall - g0) / g1, np.where(g1 < 0.0, (-stall - g0) / g1,
+                                                                 np.inf))
+        return float(np.min(room))
 
     def band(self, rows):
         """The FlatBand that constrains the rows (period, joint) set in `rows` (N × n) only."""
@@ -106,7 +120,7 @@ class Solution(NamedTuple):
     rounds: list  # of Round
     rows: np.ndarray  # the working set of the last round (N × n, boolean)
     multipliers: np.ndarray  # of the band rows (N × n; 0 outside the working set)
-    other_multipliers: np.ndarray  # of the payload's and holding torques' rows
+    other_multipliers: np.ndarray  # of the other rows (payload mode: 0 ≤ m ≤ holding limit)
     history: dict  # IPOPT's iterates of the last round: obj, inf_pr, inf_du, mu
 
     @property
@@ -124,13 +138,7 @@ def _opti_problem(problem, band, constraints, mode, margin):
     if mode == 'payload':
         limit = 1.0 - margin
         opti.subject_to(opti.bounded(-limit, u, limit))
-        opti.subject_to(m >= 0.0)
-        g0, g1 = problem.holding
-        stall = np.tile(problem.stall, 2)
-        moving = np.flatnonzero(g1 != 0.0)
-        if moving.size:  # a holding torque that does not depend on m is checked by the caller
-            opti.subject_to(opti.bounded(-limit, (g0[moving] + m * g1[moving])
-                                         / stall[moving], limit))
+        opti.subject_to(opti.bounded(0.0, m, problem.holding_limit(limit)))
         opti.minimize(-m)
         return opti, x, m, limit
     rho = opti.variable()
@@ -164,10 +172,11 @@ def exchange(problem, x0, mode='payload', margin=0.0):
         opti.solver('ipopt', options)
         start = time.perf_counter()
         try:
-            solution = opti.solve()
-            values = solution.value
-        except RuntimeError:  # IPOPT did not converge: its last iterate and status are kept
-            values = opti.debug.value
+            values = opti.solve().value
+        except RuntimeError:
+            if not _solver_ran(opti):
+                raise
+            values = opti.debug.value  # IPOPT stopped: its last iterate and status are kept
         stats = opti.stats()
         wall = time.perf_counter() - start
         x = np.asarray(values(X), dtype=float).reshape(-1)
@@ -183,14 +192,23 @@ def exchange(problem, x0, mode='payload', margin=0.0):
         multipliers[rows] = lam[:count] if mode == 'payload' else (lam[:count]
                                                                    + lam[count:2 * count])
         other = lam[band_rows * count:]
-        if status not in SOLVED or worst <= bound + FEASIBILITY:
+        if status not in SOLVED:
             break
         new = local_maxima(u, bound - NEAR) & ~rows
-        if not new.any():  # the worst row is in the set: IPOPT's own tolerance
+        if worst <= bound + FEASIBILITY or not new.any():  # not new: IPOPT's own tolerance
             break
         rows = rows | new
     return Solution(x, rounds[-1].objective, rounds[-1].status in SOLVED, rounds[-1].status,
                     rounds, rows, multipliers, other, _history(stats))
+
+
+def _solver_ran(opti):
+    """Whether IPOPT ran (and failed) rather than the problem failing to build."""
+    try:
+        opti.stats()
+    except RuntimeError:
+        return False
+    return True
 
 
 def _history(stats):
@@ -213,19 +231,15 @@ def kkt_residuals(problem, solution, margin):
     gradient = np.zeros(band.x_size)
     gradient[-1] = -1.0  # of the objective −m
     gradient += np.bincount(cols, band.jacobian(x) * lam[rows], minlength=band.x_size)
-    other = solution.other_multipliers
-    g0, g1 = problem.holding
-    stall = np.tile(problem.stall, 2)
-    moving = np.flatnonzero(g1 != 0.0)
-    gradient[-1] += other[0] + float(np.dot(other[1:], g1[moving] / stall[moving]))
+    mu = float(solution.other_multipliers[0])  # of 0 ≤ m ≤ the holding torques' limit
+    gradient[-1] += mu
     limit = 1.0 - margin
+    top = problem.holding_limit(limit)
     u = problem.full.utilization(x)
-    holding = (g0 + x[-1] * g1) / stall
-    primal = max(float(np.max(np.abs(u))) - limit, float(np.max(np.abs(holding))) - limit,
-                 -x[-1], 0.0)
+    primal = max(float(np.max(np.abs(u))) - limit, x[-1] - top, -x[-1], 0.0)
     values = band.value(x)
     slack = np.where(lam >= 0.0, limit - values, values + limit)
     complementarity = max(float(np.max(np.abs(lam) * np.abs(slack))),
-                          abs(other[0] * x[-1]))
+                          abs(mu) * (top - x[-1] if mu > 0.0 else x[-1]))
     return {'stationarity': float(np.max(np.abs(gradient))), 'primal': primal,
             'complementarity': complementarity, 'band_rows': band.constraint_count}
