@@ -89,6 +89,12 @@ class ExactConstraints:
             def has_jacobian(self):
                 return True
 
+            def has_jac_sparsity(self, oind, iind):
+                return True
+
+            def get_jac_sparsity(self, oind, iind, symmetric):
+                return (hessian_sparsity, ca.Sparsity(nx, ng), transposed)[iind]
+
             def get_jacobian(self, name, inames, onames, opts):
                 return owner._keep(_Callback(
                     name, [x, g, g, x], [hessian_sparsity, ca.Sparsity(nx, ng), transposed],
