@@ -8,6 +8,7 @@ and the time scaling of a path done by hand.
 from dataclasses import replace
 import math
 
+from conftest import PAPER_YAML
 import numpy as np
 import pytest
 from scipy.interpolate import BSpline
@@ -18,8 +19,6 @@ from fjr_sim import bspline
 from fjr_sim.params import ConfigError, load_config
 from fjr_sim.params_yaml import dump_yaml
 from fjr_sim.path import BSplinePath
-
-from conftest import PAPER_YAML
 
 
 @pytest.mark.parametrize('degree', [5, 6, 9])

@@ -57,6 +57,8 @@ INVALID = {
         'type': ['polar', 'Joint', ''],
         # q is for joint paths (this one is cartesian), and must map names to numbers.
         'q': [{'joint1': (0.0,)}, {'joint1': ()}, {'joint1': (NAN,)}, ('a',)],
+        # knots are for bspline paths (this one is cartesian), and must be numbers.
+        'knots': [(0.0, 1.0), (NAN,)],
         'singularity_margin': [-0.01, 1.0, 1.5],
         'max_samples': [0, -1, 2 ** 63, 1.5],
     },
