@@ -31,6 +31,7 @@ setup(
             'plant = fjr_sim.node:main',
             'controller = fjr_controller.node:main',
             'dlcc = fjr_dlcc.node:main',
+            'dlcc_hardware = fjr_dlcc.node_hardware:main',
         ],
     },
 )

@@ -5,9 +5,16 @@ differently; the URDF's actuated joints and their rotors, `<joint>_rotor` unless
 `rotor_joints` parameter names them), answers each state with
 `[tau1 … taun]` [N·m] on `/effort_controller/commands`
 (std_msgs/Float64MultiArray, as ros2_control's forward_command_controller takes it) from the law
-of `controller.method`. Path time is the state's stamp minus the stamp of the first state after
-start or `~/reset`; past the path's end the law holds the final pose. Parameter changes take
-effect at `~/reset`.
+of `controller.method`. What the law follows (parameter `reference`: the path, a hold, or a
+real arm's plan of approach, path and stop) is timed by the states' stamps from the first
+state after `~/reset` (fjr_controller.follower). Parameter changes take effect at `~/reset`.
+
+On a real arm (`hardware:=true`, wall clock): each command is clamped to the motor band at the
+measured rotor speed; the law's own torque goes out on /fjr/controller/commanded
+(sensor_msgs/JointState: the answered state's stamp, the joints, effort = the law's torque);
+every state's latency (stamp → command out) and the gaps between states are measured
+(fjr_controller.timing) and published every TIMING_S, and for the run a reset ends, as a
+`timing` status.
 
 Every command is tagged with this instance of the controller and its reset: `layout.dim` holds
 one dimension labelled `<fully qualified node name>#<random instance token>.<generation>` (size
@@ -29,13 +36,16 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 from std_srvs.srv import Trigger
 
-from fjr_controller.trial import setup_trial, torque_reason
+from fjr_controller.follower import REFERENCES, Follower, LawRefusedError
+from fjr_controller.timing import Timing
+from fjr_controller.trial import setup_trial
 from fjr_ros.loop import SubscriptionLoop
 from fjr_ros.main import log_discovery_range, run
 from fjr_ros.parameters import (
@@ -57,12 +67,14 @@ from fjr_sim.state import JointNameError, JointOrders, rotor_names, state_from_j
 from fjr_sim.topics import COMMAND_TOPIC, DIAGNOSTICS_TOPIC, STATE_TOPIC
 
 REPORT_S = 1.0  # least wall time between two statuses of one kind after the first [s]
+TIMING_S = 1.0  # how often a real arm's timing is published [s]
+COMMANDED_TOPIC = '/fjr/controller/commanded'  # the law's torque, before the band (hardware)
 
 
 class ControllerNode(Node):
     """One control law of the paper over ROS."""
 
-    SECTIONS = ('robot', 'path', 'controller')
+    SECTIONS = ('robot', 'motor', 'path', 'controller')
 
     def __init__(self):
         super().__init__('controller')
@@ -79,6 +91,19 @@ class ControllerNode(Node):
         declare(self, 'request', '', ParameterDescriptor(
             description="a supervisor's id of the next ~/reset: its reset status reports it, so "
                         'that the supervisor tells its own reset from any other'))
+        declare(self, 'reference', 'path', ParameterDescriptor(
+            description='what the law follows from the first state after ~/reset, one of: '
+                        f'{", ".join(REFERENCES)} (fjr_controller.follower)'))
+        for name, what in (('hold_pose', 'hold: link angles to rest at [rad]; empty: where '
+                                         'the first state finds the arm'),
+                           ('plan_start', 'plan: link angles the arm rests at [rad]'),
+                           ('plan_durations', 'plan: approach and stop durations [s]; empty: '
+                                              'the shortest within the motor band (slow)')):
+            declare(self, name, Parameter.Type.DOUBLE_ARRAY, ParameterDescriptor(
+                type=ParameterType.PARAMETER_DOUBLE_ARRAY, description=what))
+        declare(self, 'hardware', False, ParameterDescriptor(
+            description='on a real arm: commands clamped to the motor band, the law torque on '
+                        f'{COMMANDED_TOPIC}, timing on /diagnostics'))
         accept_integers_for_doubles(self)
         self.add_on_set_parameters_callback(refusing_invalid(self._build))
         self._instance = f'{self.get_fully_qualified_name()}#{secrets.token_hex(4)}'
@@ -87,6 +112,12 @@ class ControllerNode(Node):
             dim=[MultiArrayDimension(label='', size=0, stride=0)]))
         self._command_pub = self.create_publisher(Float64MultiArray, COMMAND_TOPIC, RELIABLE)
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, RELIABLE)
+        self._commanded_pub = self.create_publisher(JointState, COMMANDED_TOPIC, RELIABLE)
+        self._commanded = JointState()
+        self._timing = None  # the run's Timing on a real arm
+        self._clamped = 0
+        self.create_timer(TIMING_S, self._on_timing_timer,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._loop = SubscriptionLoop(self)
         self._state_sub = self._loop.subscribe(JointState, STATE_TOPIC, self._on_state, RELIABLE)
         self.create_service(Trigger, '~/reset', self._on_reset)
@@ -119,12 +150,18 @@ class ControllerNode(Node):
             raise ConfigError(f'rotor_joints names {len(rotors)} joints; the arm has '
                               f'{len(joints)} ({", ".join(joints)}): give one rotor per joint, '
                               'or none for <joint>_rotor')
-        return (setup.law, setup.gains, config.controller.method, joints, rotors, payload,
-                protocol.settings_digest(sections))
+        follower = Follower(setup, *(parameter_value(self, name, pending) for name in (
+            'reference', 'hold_pose', 'plan_start', 'plan_durations', 'hardware')))
+        return (follower, setup.gains, config.controller.method, joints, rotors, payload,
+                protocol.settings_digest(sections), setup.period_ns)
 
     def _configure(self):
-        (self._law, self._gains, self._method, self._joints, self._rotors, payload,
-         digest) = self._build()
+        (self._follower, self._gains, self._method, self._joints, self._rotors, payload,
+         digest, period_ns) = self._build()
+        self._publish_timing(final=True)  # of the run this reset ends
+        self._timing = Timing(period_ns) if self._follower.hardware else None
+        self._clamped = 0
+        self._commanded.name = list(self._joints)
         n = len(self._joints)
         self._generation += 1
         dim = self._command.layout.dim[0]
@@ -133,7 +170,6 @@ class ControllerNode(Node):
         self._n = n
         self._indices = JointOrders(self._joints, self._rotors)  # bounded: ORDERS_KEPT orders
         self._reported.clear()
-        self._t0 = None
         self._publish_status(OK, 'reset', {
             'event': protocol.RESET, 'tag': self.tag, 'generation': self._generation,
             'request': self.get_parameter('request').value,
@@ -154,6 +190,7 @@ class ControllerNode(Node):
         return response
 
     def _on_state(self, msg):
+        received = time.time_ns()
         try:
             indices = self._indices.indices(msg.name)
         except JointNameError as error:
@@ -164,20 +201,34 @@ class ControllerNode(Node):
                          'velocity for every joint')
             return
         ns = stamp_ns(msg.header.stamp)
-        if self._t0 is None:
-            self._t0 = ns
-        t = (ns - self._t0) / 1e9
+        if self._timing is not None:
+            self._timing.state(ns)
         x = state_from_joints(indices, msg.position, msg.velocity)
         try:
-            tau = self._law.torque(t, x)
-        except (ArithmeticError, ValueError) as error:
-            self._refuse(protocol.REFUSED, msg, f'the law failed at t = {t:.6g} s: {error}')
+            answer = self._follower.answer(ns, x)
+        except LawRefusedError as refusal:
+            self._refuse(protocol.REFUSED, msg, refusal.reason, refusal.torque)
             return
-        if not all(math.isfinite(v) for v in tau):
-            self._refuse(protocol.REFUSED, msg, torque_reason(tau), tau)
-            return
-        self._command.data = list(tau)
+        self._command.data = list(answer.command)
         self._command_pub.publish(self._command)
+        if self._timing is not None:
+            self._timing.answered_state(ns, received, time.time_ns())
+            self._clamped += answer.clamped
+            self._commanded.header.stamp = msg.header.stamp
+            self._commanded.effort = list(answer.law)
+            self._commanded_pub.publish(self._commanded)
+
+    def _on_timing_timer(self):
+        with self._loop.lock:
+            self._publish_timing()
+
+    def _publish_timing(self, final=False):
+        """The run's timing as a `timing` status (on a real arm: `hardware`); under the lock."""
+        if self._timing is None:
+            return
+        figures = {**self._timing.summary(), 'clamped_commands': self._clamped}
+        self._publish_status(OK, 'timing', {'event': protocol.TIMING, 'tag': self.tag,
+                                            'final': final, **figures})
 
     def _refuse(self, event, msg, reason, torque=None):
         """No command for `msg`: say why in a status (at once, then at most every REPORT_S)."""

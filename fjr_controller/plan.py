@@ -27,6 +27,7 @@ import numpy as np
 from fjr_controller.reference import path_reference
 from fjr_sim import robot as robots
 from fjr_sim.arm import param_layout
+from fjr_sim.motor_band import band
 from fjr_sim.path import JointReference, PathError
 
 DEGREE = 9  # matches q, q̇, q̈, q⃛, q⁗ at both ends
@@ -35,6 +36,7 @@ STEP_S = 0.25  # approach and stop durations are multiples of this [s]
 LONGEST_S = 60.0  # a longer approach or stop is refused (the motors cannot do it slower) [s]
 MARGIN = 0.8  # largest motor utilization allowed along the approach and the stop [-]
 SAMPLES = 401  # points along a segment where the utilization is checked
+STOP_FACTOR = 4.0  # a hold's stop takes this many times the stall torques' stopping time
 
 
 def _jet_polynomials(start, end, duration):
@@ -73,6 +75,11 @@ class Segment:
         """The 5 × n jet at s ∈ [0, duration] [s]."""
         return (self._rows @ s ** self._powers).reshape(ORDER + 1, -1)
 
+    def jets(self, times):
+        """The jets (k × 5 × n) at the times (k) [s]."""
+        values = self._rows @ np.asarray(times, dtype=float)[None, :] ** self._powers[:, None]
+        return values.T.reshape(len(times), ORDER + 1, -1)
+
 
 def utilization(robot, motor, payload, jets):
     """Largest motor utilization [-] along jets (k × 5 × n) of the link angles, with `payload`.
@@ -83,39 +90,46 @@ def utilization(robot, motor, payload, jets):
     n = jets.shape[2]
     layout = param_layout(n)
     K, Jr = p[layout['K']], p[layout['Jr']]
-    band = robots.motor_vector(motor, n)
-    stall, no_load = band[:n], band[n:]
     s, ds, dds = robots.numeric(robot).inverse_dynamics_jets(jets, p)
     tau = Jr * (jets[:, 2] + dds / K) + s
-    dth = jets[:, 1] + ds / K
-    limit = np.where(tau >= 0.0, stall - stall / no_load * dth, stall + stall / no_load * dth)
+    lo, hi = band(robots.motor_vector(motor, n), jets[:, 1] + ds / K)
+    limit = np.where(tau >= 0.0, hi, -lo)
     with np.errstate(divide='ignore'):
         return float(np.max(np.where(limit > 0.0, np.abs(tau) / limit, np.inf)))
 
 
-def _fits(segment, robot, motor, payload, bound):
-    """Whether the motor utilization along `segment` stays within `bound` (SAMPLES points)."""
-    jets = np.array([segment.jet(s) for s in np.linspace(0.0, segment.duration, SAMPLES)])
-    return utilization(robot, motor, payload, jets) <= bound
+def _utilization_along(segment, robot, motor, payload):
+    """The largest motor utilization along `segment`, at SAMPLES points."""
+    return utilization(robot, motor, payload,
+                       segment.jets(np.linspace(0.0, segment.duration, SAMPLES)))
 
 
-def _shortest(make, robot, motor, payload, bound, what):
-    """The Segment `make(duration)` of the fewest STEP_S within `bound`; PathError if none.
+def _shortest(make, robot, motor, payload, bound, what, best_effort=False):
+    """The Segment `make(duration)` of the fewest STEP_S within `bound`.
 
     Doubling, then bisection over multiples of STEP_S (a slower segment needs less torque).
+    If none of at most LONGEST_S keeps to `bound` < 1, the band itself (1); if none keeps to
+    that either: PathError, or with `best_effort` the least utilized of those tried.
     """
+    tried = []
     steps = 1
-    while not _fits(make(steps * STEP_S), robot, motor, payload, bound):
+    while True:
+        segment = make(steps * STEP_S)
+        tried.append((_utilization_along(segment, robot, motor, payload), segment))
+        if tried[-1][0] <= bound:
+            break
         steps *= 2
         if steps * STEP_S > LONGEST_S:
             if bound < 1.0:  # the path's own torque rises beyond its end: up to the band
-                return _shortest(make, robot, motor, payload, 1.0, what)
+                return _shortest(make, robot, motor, payload, 1.0, what, best_effort)
+            if best_effort:
+                return min(tried, key=lambda entry: entry[0])[1]
             raise PathError(f'no {what} of at most {LONGEST_S:g} s keeps the motors within '
                             f'their band (payload {payload:g} kg)')
     lo, hi = steps // 2, steps  # make(lo·STEP_S) does not fit (or lo = 0), make(hi·STEP_S) does
     while hi - lo > 1:
         mid = (lo + hi) // 2
-        if _fits(make(mid * STEP_S), robot, motor, payload, bound):
+        if _utilization_along(make(mid * STEP_S), robot, motor, payload) <= bound:
             hi = mid
         else:
             lo = mid
@@ -123,9 +137,13 @@ def _shortest(make, robot, motor, payload, bound, what):
 
 
 class Plan:
-    """Approach, path, stop and hold of `config` from rest at `q_start` [rad], with `payload`."""
+    """Approach, path, stop and hold of `config` from rest at `q_start` [rad], with `payload`.
 
-    def __init__(self, config, payload, q_start):
+    `durations` (Ta, Ts) [s] gives the approach and stop as they were found before (a
+    supervisor finds them once; the controller rebuilds the same plan at once); None: found.
+    """
+
+    def __init__(self, config, payload, q_start, durations=None):
         n = len(q_start)
         period_ns = config.controller.period_ns
         self.path = path_reference(config.path, config.robot, period_ns)
@@ -137,14 +155,19 @@ class Plan:
         arm = (config.robot, config.motor, payload)
         # The segments end where the path's own torque is: no bound below what it asks there.
         ends = utilization(*arm, np.array([begin, finish]))
-        self.approach = _shortest(lambda d: Segment(start, begin, d), *arm,
-                                  max(MARGIN, ends), 'approach')
+
+        def approach(duration):
+            return Segment(start, begin, duration)
 
         def stop(duration):
             q_stop = finish[0] + finish[1] * duration / 2.0
             return Segment(finish, np.vstack([q_stop, rest]), duration)
 
-        self.stop = _shortest(stop, *arm, max(MARGIN, ends), 'stop')
+        if durations is not None:
+            self.approach, self.stop = approach(durations[0]), stop(durations[1])
+        else:
+            self.approach = _shortest(approach, *arm, max(MARGIN, ends), 'approach')
+            self.stop = _shortest(stop, *arm, max(MARGIN, ends), 'stop')
         self.Ta, self.Ts = self.approach.duration, self.stop.duration
         self._hold = np.concatenate([self.stop.end[0], np.zeros(ORDER * n)])
 
@@ -172,6 +195,40 @@ class Plan:
         """The JointReference at plan time τ [s]."""
         jet = self.column(tau).reshape(ORDER + 1, -1)
         return JointReference(*(tuple(row.tolist()) for row in jet))
+
+
+class Stop:
+    """From the arm's state `x` to rest, then hold: what the hold mode follows where it starts.
+
+    The segment starts from the measured link angles and speeds, with the acceleration and jerk
+    the springs give them through the model with `payload` (q⁗ taken as 0), and ends at rest at
+    q + q̇·Ts/2. It is found at the first state of a hold, inside the control loop, so Ts is not
+    searched for (Plan's segments are): STOP_FACTOR times the time the motors' stall torques
+    take to stop the rotor and link inertias (Jr + M_ii)·|q̇_i|/τs_i at the speed they have, at
+    least STEP_S; the controller clamps to the band. An arm at rest stays where it is; one
+    stopped mid-run (an abort) comes to rest smoothly.
+    """
+
+    def __init__(self, config, payload, x):
+        x = np.asarray(x, dtype=float)
+        n = len(x) // 4
+        p = robots.parameters(config.robot, payload)
+        numeric = robots.numeric(config.robot)
+        ddq, d3q = numeric.link_motion(x, p)
+        start = np.vstack([x[:n], x[2 * n:3 * n], ddq, d3q, np.zeros(n)])
+        inertia = p[param_layout(n)['Jr']] + np.diag(numeric.mass_matrix(x[:n], p))
+        stall = robots.motor_vector(config.motor, n)[:n]
+        stopping = float(np.max(inertia * np.abs(x[2 * n:3 * n]) / stall))
+        duration = max(STEP_S, STEP_S * math.ceil(STOP_FACTOR * stopping / STEP_S))
+        end = np.vstack([x[:n] + x[2 * n:3 * n] * duration / 2.0, np.zeros((ORDER, n))])
+        self.segment = Segment(start, end, duration)
+        self._hold = np.concatenate([self.segment.end[0], np.zeros(ORDER * n)])
+
+    def column(self, tau):
+        """The 5n jet at τ [s] after the first state: the segment, then rest."""
+        if tau < self.segment.duration:
+            return self.segment.jet(max(tau, 0.0)).reshape(-1)
+        return self._hold
 
 
 class Hold:

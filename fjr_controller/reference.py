@@ -41,6 +41,15 @@ class CachedReference:
             else:
                 self.tips[block] = robots.numeric(robot).tips(jets[0].T)
         self._hold = np.concatenate([self.R[:n, -1], np.zeros(4 * n)])
+        self._robot = robot
+
+    def tips_at(self, times):
+        """Desired tip points (k × 3) [m] at path times (k) [s] anywhere in [0, T]."""
+        t = np.asarray(times, dtype=float)
+        if isinstance(self.path, CartesianPath):
+            x, y, _ = self.path.tip(t)
+            return np.column_stack([x, y, np.zeros_like(t)])
+        return robots.numeric(self._robot).tips(self.path.jets(t)[0].T)
 
     def column(self, t):
         """The 5n jet at time t [s]: a sample's; past the end, the final pose at rest.

@@ -27,6 +27,7 @@ from fjr_sim import files
 from fjr_sim import robot as robots
 from fjr_sim.clock import sample_count, sample_time
 from fjr_sim.compiled import BufferedCall
+from fjr_sim.motor_band import band
 from fjr_sim.params import ConfigError, load_config
 from fjr_sim.path import PathError
 from fjr_sim.plant import Plant, divergence_reason, first_runaway, runaway_reason
@@ -265,17 +266,38 @@ def evaluate_samples(setup, states, commands, reason='', measured=None):
     `measured` (k × 4n) is what the controller saw; None: the true states (exact sensing). The
     verdict uses the true states: the true tip for accuracy, the true rotor speeds for the band.
     """
-    config = setup.config
     n = setup.chain.n
     state = np.asarray(states, dtype=float).reshape(-1, 4 * n)
     seen = state if measured is None else np.asarray(measured, dtype=float).reshape(state.shape)
-    tau_cmd = np.asarray(commands, dtype=float).reshape(-1, n)
     k = len(state)
     reference = setup.reference
     t = reference.times[:k].copy()  # a trial's samples are the first k of its path's
-    stall, no_load = setup.motor[:n], setup.motor[n:]
-    drop = stall / no_load * state[:, 3 * n:]
-    lo, hi = -stall - drop, stall - drop
+    return _trial(setup, t, state, seen, commands, reference.tips[:k].copy(), reason,
+                  complete=(k == setup.steps + 1 and not reason))
+
+
+def evaluate_stamped(setup, times, states, commands):
+    """The Trial of a run on a real arm: measured states (k × 4n) at path times `times` [s].
+
+    No true state exists: the constraints are judged on the measured one (the tip of the
+    measured link angles against the desired tip at each state's own time, the commanded torque
+    against the band at the measured rotor speed). `commands` are the law's torques answering
+    those states. Complete when the samples cover the path to within a period at both ends.
+    """
+    n = setup.chain.n
+    state = np.asarray(states, dtype=float).reshape(-1, 4 * n)
+    t = np.asarray(times, dtype=float)
+    period = setup.period_ns / 1e9
+    complete = len(t) > 0 and t[0] <= period and t[-1] >= setup.config.path.duration - period
+    return _trial(setup, t, state, state, commands, setup.reference.tips_at(t), '', complete)
+
+
+def _trial(setup, t, state, seen, commands, tip_d, reason, complete):
+    """The Trial of samples at times t: the band's torque, utilization and tip error."""
+    config = setup.config
+    n = setup.chain.n
+    tau_cmd = np.asarray(commands, dtype=float).reshape(-1, n)
+    lo, hi = band(setup.motor, state[:, 3 * n:])
     tau = np.minimum(np.maximum(tau_cmd, lo), hi)
     limit = np.where(tau_cmd >= 0.0, hi, -lo)
     with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
@@ -283,11 +305,10 @@ def evaluate_samples(setup, states, commands, reason='', measured=None):
     joint_utilization[np.isnan(tau_cmd)] = np.nan
     with np.errstate(invalid='ignore', over='ignore'):
         tip = robots.numeric(config.robot).tips(state[:, :n])
-        tip_d = reference.tips[:k].copy()
         tip_error = np.linalg.norm(tip - tip_d, axis=1)
     return Trial(config.controller.method, setup.payload, setup.model_payload, setup.gains, t,
                  state, seen, tau_cmd, tau, tip, tip_d, tip_error, joint_utilization, reason,
-                 complete=(k == setup.steps + 1 and not reason))
+                 complete)
 
 
 def run_trial(config, payload):

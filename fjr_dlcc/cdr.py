@@ -308,6 +308,16 @@ def decode_joint_state(data):
         raise DecodeError(f'not a sensor_msgs/msg/JointState: {error}') from error
 
 
+def decode_frame_id(data):
+    """header.frame_id of a message that starts with a std_msgs/Header (a JointState)."""
+    try:
+        r = _Reader(data)
+        r.stamp()
+        return r.string()
+    except (struct.error, UnicodeDecodeError) as error:
+        raise DecodeError(f'no std_msgs/Header first: {error}') from error
+
+
 def decode_clock(data):
     """rosgraph_msgs/msg/Clock → its time [ns]."""
     try:

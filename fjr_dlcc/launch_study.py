@@ -20,17 +20,20 @@ folder), 1 if a process of the study died or stopped, 128 + n if this process go
 """
 
 import argparse
+from contextlib import contextmanager
 import ctypes
 import os
 from pathlib import Path
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 from fjr_dlcc.resume import StudyFolderError, check_study_folder
 from fjr_dlcc.store import check_folder
-from fjr_sim.params import ConfigError, default_config_path, load_config
+from fjr_sim.params import ConfigError, default_config_path, load_config, params_document
+from fjr_sim.params_yaml import dump_yaml
 
 DISCOVERY_RANGE = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
 PR_SET_PDEATHSIG = 1
@@ -67,10 +70,11 @@ def _die_with_parent():
     libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
-def start(name, ros_args, env):
-    """Start `ros2 run fjr <name> --ros-args …`."""
+def start(name, ros_args, env, no_stdin=False):
+    """Start `ros2 run fjr <name> --ros-args …` (reading this process's stdin unless told)."""
     return subprocess.Popen([str(executable(name)), '--ros-args', *ros_args], env=env,
-                            preexec_fn=_die_with_parent)
+                            preexec_fn=_die_with_parent,
+                            stdin=subprocess.DEVNULL if no_stdin else None)
 
 
 def stop(process, timeout=5.0):
@@ -171,8 +175,9 @@ def main(argv=None):
     """Start plant and controller, run the supervisor to its end, stop everything."""
     parser = argparse.ArgumentParser(prog='python -m fjr_dlcc.launch_study', description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument('--config', default=str(default_config_path()),
-                        help='ROS 2 parameters YAML for all three nodes (default: paper.yaml)')
+    parser.add_argument('--config', action='append',
+                        help='ROS 2 parameters YAML (default: paper.yaml); again: overrides on '
+                             'top, as for python -m fjr_dlcc.study')
     parser.add_argument('--out', default='', help='report folder (default results/<study>)')
     parser.add_argument('--bags', default='bags', help='recordings root (default bags)')
     parser.add_argument('--fresh', action='store_true',
@@ -183,7 +188,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
     signalled = Signalled()
     try:
-        config = load_config(args.config)
+        config = load_config(*(args.config or [default_config_path()]))
         check_study_folder(args.bags, config, args.fresh)
         check_folder(args.out or f'results/{config.study.name}', config, args.fresh)
         names = [executable(n) for n in ('plant', 'controller', 'dlcc')]
@@ -192,9 +197,29 @@ def main(argv=None):
         return 2
     env = dict(os.environ)
     env.setdefault(DISCOVERY_RANGE, 'LOCALHOST')
-    common = ['--params-file', args.config, '-p', 'use_sim_time:=true']
-    if config.robot.urdf:  # load_config resolved it against the config file: absolute
-        common += ['-p', f'robot.urdf:={config.robot.urdf}']
+    with merged_params(config) as params:
+        return run(args, names, env, ['--params-file', params, '-p', 'use_sim_time:=true'],
+                   signalled)
+
+
+@contextmanager
+def merged_params(config):
+    """A parameters file of the whole Config (overlays merged, robot.urdf absolute).
+
+    Removed after the block: a node reads several --params-file key by key, which cannot
+    replace a section as an overlay of fjr_sim.params.load_config may.
+    """
+    fd, path = tempfile.mkstemp(prefix='fjr-params-', suffix='.yaml')
+    try:
+        with os.fdopen(fd, 'w', encoding='utf-8') as f:
+            f.write(dump_yaml(params_document(config), sort_keys=False))
+        yield path
+    finally:
+        os.unlink(path)
+
+
+def run(args, names, env, common, signalled):
+    """Start the three processes with parameters `common`, watch them; the exit code."""
     print(f'starting {", ".join(str(n) for n in names)} ({DISCOVERY_RANGE}='
           f'{env[DISCOVERY_RANGE]}, ROS_DOMAIN_ID={env.get("ROS_DOMAIN_ID", "0")})', flush=True)
     named = {}

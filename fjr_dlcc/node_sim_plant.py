@@ -45,7 +45,7 @@ from fjr_sim.plant import divergence_reason
 from fjr_sim.state import rotor_names
 
 PLANT_SECTIONS = ('robot', 'motor', 'path', 'controller', 'plant', 'plant_error', 'sensing')
-CONTROLLER_SECTIONS = ('robot', 'path', 'controller')
+CONTROLLER_SECTIONS = ('robot', 'motor', 'path', 'controller')
 MATCH_POLL_S = 0.02
 WATCH_S = 0.05  # how often a running trial's progress is looked at [s]
 MESSAGES_S = 5.0  # wait for a trial's last messages after the plant reported its end [s]

@@ -263,6 +263,10 @@ class NumericArm:
             'tip': ca.Function('tip', [q], [arm.tip]),
             'derivative': ca.Function('derivative', [x, tau, p], [arm.derivative(x, tau, p)]),
             'energy': ca.Function('energy', [x, p], [arm.energy(x, p)]),
+            # q̈ and q⃛ of a state: q̈ does not depend on θ̇, so any tau gives ẋ for d/dt.
+            'link_motion': ca.Function('link_motion', [x, p], [
+                arm.link_acceleration(x, p),
+                ca.jtimes(arm.link_acceleration(x, p), x, arm.derivative(x, 0 * tau, p))]),
         }
 
     def _call(self, name, *args):
@@ -319,6 +323,10 @@ class NumericArm:
     def energy(self, x, p):
         """Energy [J] without gravity potential."""
         return float(self._call('energy', x, p)[0])
+
+    def link_motion(self, x, p):
+        """(q̈, q⃛) of state x: what the springs make of it, whatever the motors do."""
+        return self._call('link_motion', x, p)
 
     def tips(self, qs):
         """Tip positions (k × 3) of link angles qs (k × n), one mapped call."""

@@ -16,8 +16,11 @@ Lockstep (default): `~/start` publishes the state at t = 0; each valid command a
 state is held, clipped to the motor band, over one control period and the next state published,
 until the path's last sample has been answered or the state runs away. `~/start` refuses until
 the command subscription and the state publisher have matched endpoints (a state published
-before would be lost). Free-running (demos): a wall-clock timer steps the plant holding the last
-command. Parameter changes take effect at `~/reset`.
+before would be lost). Free (`mode: free`, an emulated real arm, fjr_sim.free_run): from each
+`~/reset` the arm runs on the wall clock at the control rate, from rest at `rest_pose`, holding
+the last command, zero torque after `command_timeout`; it speaks only the ros2_control topics
+(/joint_states stamped with its clock, the commands), plus /robot_description, no /clock, and
+`payload` is what is mounted. Parameter changes take effect at `~/reset`.
 
 What the plant did is reported as structured statuses on /diagnostics (fjr_sim.protocol): at
 each start what it applied, at each end how the trial ended. Nothing but the supervisor's own
@@ -31,6 +34,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Point
+import numpy as np
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
@@ -67,6 +71,7 @@ from fjr_sim import protocol
 from fjr_sim import robot as robots
 from fjr_sim.arm import param_layout
 from fjr_sim.clock import sample_count
+from fjr_sim.free_run import FreeRun
 from fjr_sim.markers import DESIRED_PATH, TIP
 from fjr_sim.params import ConfigError
 from fjr_sim.path import PathError
@@ -87,6 +92,7 @@ from fjr_sim.topics import (
 # (gazebo_ros: 10 Hz): a use_sim_time node's executor then wakes for a tenth of the steps.
 CLOCK_STEPS_DEFAULT = 10
 LOOKUP_S = 0.5  # least wall time between two graph lookups of foreign publishers [s]
+MODES = ('lockstep', 'free')
 
 
 class PlantNode(Node):
@@ -111,10 +117,14 @@ class PlantNode(Node):
                         'empty: the path start at rest with unloaded springs'))
         declare(self, 'mode', 'lockstep', ParameterDescriptor(
             description='lockstep (steps when the command answering the last state arrives) '
-                        'or free_running (wall-clock timer, demos only)'))
+                        'or free (an emulated real arm: runs on the wall clock from each reset)'))
+        declare(self, 'rest_pose', Parameter.Type.DOUBLE_ARRAY, ParameterDescriptor(
+            type=ParameterType.PARAMETER_DOUBLE_ARRAY,
+            description='free: link angles the arm starts at rest at, springs deflected by '
+                        "gravity [rad]; empty: the path's start"))
         declare(self, 'command_timeout', 10.0, ParameterDescriptor(
-            description='lockstep: wall time without a valid command that ends a trial [s], '
-                        'range (0, inf)',
+            description='lockstep: wall time without a valid command that ends a trial; free: '
+                        'after which the torque is zero [s], range (0, inf)',
             floating_point_range=[FloatingPointRange(from_value=1e-3, to_value=LARGEST)]))
         declare(self, 'clock_steps', CLOCK_STEPS_DEFAULT, ParameterDescriptor(
             description='publish /clock every this many control periods, and at the last state '
@@ -177,19 +187,25 @@ class PlantNode(Node):
             return parameter_value(self, name, pending)
 
         mode = value('mode')
-        if mode not in ('lockstep', 'free_running'):
-            raise ConfigError(f"mode = {mode!r} is not one of 'lockstep', 'free_running'")
+        if mode not in MODES:
+            raise ConfigError(f'mode = {mode!r} is not one of {", ".join(map(repr, MODES))}')
         initial = value('initial_state')
         n = robots.joint_count(sections['robot'])
+        rest = value('rest_pose')
+        if rest and (len(rest) != n or not all(math.isfinite(v) for v in rest)):
+            raise ConfigError(f'rest_pose needs n = {n} finite link angles [rad], got '
+                              f'{list(rest)}')
         if initial and (len(initial) != 4 * n or not all(math.isfinite(v) for v in initial)):
             raise ConfigError(
                 f'initial_state needs 4n = {4 * n} finite values (q1..q{n}, th1..th{n}, '
                 f'dq1..dq{n}, dth1..dth{n}), got {list(initial)}')
+        start = desired_path(sections['path'], sections['robot']).reference(0.0)
         if not initial:
-            q, dq = desired_path(sections['path'], sections['robot']).reference(0.0)[:2]
+            q, dq = start[:2]
             initial = (*q, *q, *dq, *dq)
         return (sections, float(value('payload')), tuple(initial), mode,
-                value('command_timeout'), value('clock_steps'), value('command_source'))
+                value('command_timeout'), value('clock_steps'), value('command_source'),
+                tuple(rest) or start.q)
 
     def _on_set_parameters(self, parameters):
         """Refuse invalid values; during a trial refuse any change and end it as interfered."""
@@ -205,7 +221,7 @@ class PlantNode(Node):
     # Services ------------------------------------------------------------------------------
 
     def _reset(self):
-        sections, payload, x0, mode, timeout, clock_steps, source = self._settings()
+        sections, payload, x0, mode, timeout, clock_steps, source, rest = self._settings()
         period_ns = sections['controller'].period_ns
         # The controller's reference (PathError here if it would refuse the path too).
         tips = path_reference(sections['path'], sections['robot'], period_ns).tips
@@ -221,6 +237,12 @@ class PlantNode(Node):
         self._clock_published_at = None  # step of the last /clock sent
         self._period_ns = period_ns
         self._steps_total = sample_count(sections['path'].duration, self._period_ns)
+        hold = None
+        if mode == 'free':  # at rest at `rest`: K·(θ − q) = g(q), held by τ = g(q)
+            p = robots.parameters(sections['robot'], payload, sections['plant_error'])
+            hold = robots.numeric(sections['robot']).gravity(rest, p)
+            K = p[param_layout(len(rest))['K']]
+            x0 = (*rest, *(np.asarray(rest) + hold / K), *(0.0,) * (2 * len(rest)))
         self._plant = Plant(sections['robot'], sections['motor'], sections['plant'], payload,
                             self._period_ns, x0, sections['sensing'], sections['plant_error'])
         chain = robots.robot_chain(sections['robot'])
@@ -241,6 +263,18 @@ class PlantNode(Node):
         self._true_pub_on = not sections['sensing'].exact
         self._applied = (0.0,) * self._plant.n
         self._rejected = 0
+        self._free = None
+        if mode == 'free':
+            self._start_free(hold)
+
+    def _start_free(self, hold):
+        """Run the arm on the wall clock from now, holding it at rest until a command comes."""
+        self._steady0, self._wall0 = time.monotonic_ns(), time.time_ns()
+        self._free = FreeRun(self._plant, self._period_ns, self._steady0, hold.tolist(),
+                             round(self._timeout * 1e9))
+        self._step_timer = self.create_timer(self._period_ns / 1e9, self._on_tick,
+                                             clock=self._steady)
+        self._on_tick()  # the state at rest, at once
 
     def _on_reset(self, request, response):
         try:
@@ -260,6 +294,10 @@ class PlantNode(Node):
             return self._start(response)
 
     def _start(self, response):
+        if self._free is not None:
+            response.success = False
+            response.message = 'mode free: the arm runs from each ~/reset (no trial to start)'
+            return response
         if self._running:
             self._interfered(f'a ~/start call during run {self._run_id}')
             response.success = False
@@ -280,10 +318,6 @@ class PlantNode(Node):
             'request': self.get_parameter('request').value})
         self._resets = 0
         self.get_logger().info(f'run {self._run_id} started: payload {self._payload:g} kg')
-        if self._mode == 'free_running':
-            self._command = (0.0,) * self._plant.n
-            self._step_timer = self.create_timer(self._period_ns / 1e9, self._on_tick,
-                                            clock=self._steady)
         self._publish_state()
         detail = self._plant.runaway()
         if detail:
@@ -326,10 +360,10 @@ class PlantNode(Node):
                 f'rejected command {list(data)} on {COMMAND_TOPIC}: expected {n} finite torques '
                 f'[tau1 … tau{n}] N·m', throttle_duration_sec=1.0)
             return
-        if not self._running:
+        if self._free is not None:
+            self._free.command(tuple(data), time.monotonic_ns())
             return
-        if self._mode == 'free_running':
-            self._command = tuple(data)
+        if not self._running:
             return
         self._last_progress = time.monotonic()
         if self._plant.steps >= self._steps_total:
@@ -366,8 +400,36 @@ class PlantNode(Node):
         return False
 
     def _on_tick(self):
+        """Mode free: publish every state due by now; a runaway arm stops (it trips)."""
         with self._loop.lock:
-            self._step(self._command)
+            if self._free is None:
+                return
+            was_timed_out = self._free.timed_out
+            for sample in self._free.advance(time.monotonic_ns()):
+                self._publish_free(sample)
+            if self._free.timed_out and not was_timed_out:
+                self.get_logger().warning(f'no command for {self._timeout:g} s: zero torque')
+            detail = self._plant.runaway()
+            if detail:
+                self._stop_timer()
+                self._free = None
+                self.get_logger().error(f'the arm stopped: {detail}')
+
+    def _publish_free(self, sample):
+        """One state of the free arm: /joint_states stamped with its clock, the tip marker."""
+        s = sample.state
+        stamp = stamp_of(self._wall0 + sample.stamp_ns - self._steady0)
+        springs = [k * (th - q) for k, q, th in zip(self._K, s[self._q], s[self._th])]
+        effort = [*springs, *sample.applied]
+        self._state_pub.publish(self._filled(self._message, stamp, sample.measured, effort))
+        if self._true_pub_on:
+            self._true_pub.publish(self._filled(self._true_message, stamp, s, effort))
+        if self._plant.steps % self._clock_steps == 0:
+            m = self._tip_marker
+            m.header.stamp = stamp
+            p = m.pose.position
+            p.x, p.y, p.z = self._tip(s[self._q]).tolist()
+            self._tip_markers_pub.publish(MarkerArray(markers=[m]))
 
     def _step(self, tau):
         """One control period under the commanded torques, the next state out, runaway check."""

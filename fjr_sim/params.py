@@ -373,15 +373,47 @@ def default_config_path():
     return Path(__file__).resolve().parent.parent / 'config' / 'paper.yaml'
 
 
-def _merge(base, overlay):
-    """`base` with `overlay` on top: mappings merge key by key, anything else is replaced."""
+# Keys that describe one kind of robot or path only: an overlay that switches the kind drops the
+# base's keys of the other kind (a URDF overlay on the planar arm, a joint path over a cartesian
+# one), as if its section had been written whole.
+PATH_SHARED = ('duration', 'singularity_margin', 'max_samples')
+
+
+def _switched(section, base, overlay):
+    """`base`'s section without the keys of another kind than `overlay` gives, if it does."""
+    if section == 'robot':
+        if overlay.get('urdf') and not base.get('urdf'):
+            return {k: v for k, v in base.items() if k not in PLANAR_KEYS}
+        if any(k in overlay for k in PLANAR_KEYS) and base.get('urdf'):
+            return {k: v for k, v in base.items() if k not in ('urdf', 'tip_frame')}
+    if section == 'path' and overlay.get('type', base.get('type')) != base.get('type'):
+        return {k: v for k, v in base.items() if k in PATH_SHARED}
+    return base
+
+
+def _merge(base, overlay, section=None):
+    """`base` with `overlay` on top: mappings merge key by key, anything else is replaced.
+
+    A robot or path section of another kind replaces the base's keys of its kind (_switched).
+    """
+    if section is not None:
+        base = _switched(section, base, overlay)
     merged = dict(base)
     for key, value in overlay.items():
         if isinstance(value, dict) and isinstance(merged.get(key), dict):
-            merged[key] = _merge(merged[key], value)
+            merged[key] = _merge(merged[key], value, key if section is None else None)
         else:
             merged[key] = value
     return merged
+
+
+def params_document(config):
+    """The Config as a ROS 2 parameters file's document, unset keys left out (as rcl wants)."""
+    def present(value):
+        if isinstance(value, dict):
+            return {k: present(v) for k, v in value.items() if v is not None}
+        return value
+    return {'/**': {'ros__parameters': present(config.to_dict())}}
 
 
 def _parameters(path):

@@ -19,6 +19,9 @@ A supervisor learns what a node did from these structured statuses, never from l
   * `refused`: the law gave no command for a state: `tag`, `stamp_ns`, `reason`, `torque`
     (JSON, the non-finite torques, or null).
   * `joint_names`: a JointState it cannot read: `tag`, `reason`.
+  * `timing` (on a real arm, every second and as a reset ends a run, `final` true): the run's
+    figures of fjr_controller.timing (`states`, `rate_hz`, `latency_p50_ms`, `latency_p99_ms`,
+    `latency_max_ms`, `unanswered_within_period`, `late_states`, …) and `clamped_commands`.
 
 Values are text (diagnostic_msgs/KeyValue): floats by repr, lists as JSON, so that a reader
 gets back exactly what was applied.
@@ -31,6 +34,7 @@ import json
 PLANT_STATUS = 'fjr/plant'
 CONTROLLER_STATUS = 'fjr/controller'
 START, END, RESET, REFUSED, JOINT_NAMES = 'start', 'end', 'reset', 'refused', 'joint_names'
+TIMING = 'timing'
 # How a plant trial ended: carried out (a verdict follows) or not (a fault, never a verdict).
 FINISHED, DIVERGED = 'finished', 'diverged'  # carried out
 TIMEOUT, STOPPED, INTERFERED = 'timeout', 'stopped', 'interfered'  # not carried out

@@ -1,0 +1,91 @@
+"""How a controller on the wall clock keeps up: latency and gaps of its states (pure: no rclpy).
+
+For every state it answers, the controller notes the state's stamp (the driver's clock), when
+it received it and when its command went out (this machine's wall clock). On one machine the
+driver's clock is this one, so `published − stamp` is the state → command latency the arm sees,
+the part of the period the command is late by; across machines `published − received` is what
+remains comparable. Latencies are counted in a histogram of BIN_NS bins up to LONGEST_NS
+(constant memory for any run length), so percentiles are exact to a bin.
+
+A state counts as unanswered within its period when its command went out more than one period
+after its stamp (or it got none: `unanswered`); gaps between consecutive stamps of more than
+1.5 periods are late states, a stamp seen again a duplicate.
+"""
+
+import numpy as np
+
+BIN_NS = 1_000  # histogram bin [ns]
+LONGEST_NS = 100_000_000  # latencies beyond go to the last bin (the largest is kept) [ns]
+
+
+class Histogram:
+    """Counts of nanosecond values in BIN_NS bins; percentiles exact to a bin."""
+
+    def __init__(self):
+        self.counts = np.zeros(LONGEST_NS // BIN_NS + 1, dtype=np.int64)
+        self.count = 0
+        self.largest = 0
+
+    def add(self, ns):
+        """Count one value [ns] (negative ones as 0)."""
+        ns = max(int(ns), 0)
+        self.counts[min(ns // BIN_NS, len(self.counts) - 1)] += 1
+        self.count += 1
+        self.largest = max(self.largest, ns)
+
+    def percentile(self, q):
+        """The q-th percentile [ns] (upper edge of its bin), 0 if empty."""
+        if not self.count:
+            return 0
+        k = int(np.searchsorted(np.cumsum(self.counts), q / 100.0 * self.count))
+        return min((k + 1) * BIN_NS, self.largest)
+
+
+class Timing:
+    """The latency and gap figures of one run of a controller at `period_ns`."""
+
+    def __init__(self, period_ns):
+        self.period_ns = period_ns
+        self.latency = Histogram()  # stamp → command out [ns]
+        self.processing = Histogram()  # received → command out [ns]
+        self.states = self.answered = self.late = self.duplicated = 0
+        self.not_within_period = 0
+        self.first_stamp = self.last_stamp = None
+
+    def state(self, stamp_ns):
+        """A state stamped `stamp_ns` arrived: its gap to the last one."""
+        self.states += 1
+        if self.last_stamp is not None:
+            gap = stamp_ns - self.last_stamp
+            if gap <= 0:
+                self.duplicated += 1
+            elif gap > 1.5 * self.period_ns:
+                self.late += 1
+        else:
+            self.first_stamp = stamp_ns
+        self.last_stamp = stamp_ns if self.last_stamp is None else max(self.last_stamp, stamp_ns)
+
+    def answered_state(self, stamp_ns, received_ns, published_ns):
+        """The command answering the state `stamp_ns` went out at `published_ns`."""
+        self.answered += 1
+        self.latency.add(published_ns - stamp_ns)
+        self.processing.add(published_ns - received_ns)
+        if published_ns - stamp_ns > self.period_ns:
+            self.not_within_period += 1
+
+    def summary(self):
+        """The figures as plain values (milliseconds, counts, shares)."""
+        span = (self.last_stamp - self.first_stamp) if self.states > 1 else 0
+        unanswered = self.states - self.answered + self.not_within_period
+        return {
+            'states': self.states, 'answered': self.answered,
+            'rate_hz': (self.states - 1) / span * 1e9 if span > 0 else 0.0,
+            'latency_p50_ms': self.latency.percentile(50) / 1e6,
+            'latency_p99_ms': self.latency.percentile(99) / 1e6,
+            'latency_max_ms': self.latency.largest / 1e6,
+            'processing_p50_ms': self.processing.percentile(50) / 1e6,
+            'processing_p99_ms': self.processing.percentile(99) / 1e6,
+            'unanswered_within_period': unanswered,
+            'unanswered_share': unanswered / self.states if self.states else 0.0,
+            'late_states': self.late, 'duplicated_states': self.duplicated,
+        }

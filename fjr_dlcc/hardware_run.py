@@ -1,0 +1,150 @@
+"""One run on a real arm: what was measured, its verdict, its summary and its recording (pure).
+
+The supervisor (fjr_dlcc.node_hardware) captures, as they arrive, the arm's /joint_states (the
+driver's stamps), the commands, the law's own torques (/fjr/controller/commanded: the stamp of
+the state each answers) and the controller's timing. Only the path part of the plan is judged
+(fjr_controller.plan: plan time τ = stamp − t0, t0 the stamp of the first state the controller
+answered after the plan began; path time t = τ − Ta): each answered state of the path, its tip
+(the forward kinematics of the measured link angles) against the desired tip at its own time,
+its law torque against the band at its measured rotor speed (fjr_controller.trial
+.evaluate_stamped). States the controller did not answer are counted in the timing, not judged.
+"""
+
+import json
+from typing import NamedTuple
+
+import numpy as np
+
+from fjr_controller.trial import evaluate_stamped
+from fjr_controller.verdict import VERDICT_FIELDS, evaluate, summary
+from fjr_dlcc.cdr import (
+    DIAGNOSTIC_ARRAY,
+    FLOAT64_MULTI_ARRAY,
+    JOINT_STATE,
+    POINT_STAMPED,
+    STRING,
+    TF_MESSAGE,
+    decode_joint_state,
+    encode_point_stamped,
+    encode_string,
+)
+from fjr_dlcc.recorder import BagWriter
+from fjr_dlcc.tf import encode_tf, frames, link_poses
+from fjr_dlcc.trial_bag import LATCHED_QOS, QOS, config_yaml
+from fjr_sim import __version__
+from fjr_sim.state import joint_indices, state_from_joints
+from fjr_sim.topics import (
+    COMMAND_TOPIC,
+    DIAGNOSTICS_TOPIC,
+    ROBOT_DESCRIPTION_TOPIC,
+    STATE_TOPIC,
+    TF_TOPIC,
+)
+
+COMMANDED_TOPIC = '/fjr/controller/commanded'  # fjr_controller.node's law torques (hardware)
+RUN_TOPICS = {STATE_TOPIC: JOINT_STATE, COMMAND_TOPIC: FLOAT64_MULTI_ARRAY,
+              COMMANDED_TOPIC: JOINT_STATE, DIAGNOSTICS_TOPIC: DIAGNOSTIC_ARRAY,
+              '/fjr/tip': POINT_STAMPED, '/fjr/tip_desired': POINT_STAMPED,
+              TF_TOPIC: TF_MESSAGE, ROBOT_DESCRIPTION_TOPIC: STRING}
+
+
+class Captured(NamedTuple):
+    """A run's messages as they arrived: (arrival [ns], serialized message) per topic."""
+
+    states: list  # /joint_states
+    commands: list  # the command topic
+    commanded: list  # the law's torques of the plan's generation
+    diagnostics: list  # the controller's statuses
+
+
+def measured_states(raw_states, joints, rotors):
+    """(stamps [ns] (k), states (k × 4n)) of serialized JointStates, joints looked up by name."""
+    stamps, states = [], []
+    for raw in raw_states:
+        stamp, names, position, velocity, _ = decode_joint_state(raw)
+        stamps.append(stamp)
+        states.append(state_from_joints(joint_indices(names, joints, rotors), position,
+                                        velocity))
+    return (np.array(stamps, dtype=np.int64),
+            np.array(states, dtype=float).reshape(len(stamps), 4 * len(joints)))
+
+
+def path_samples(setup, plan, t0_ns, captured, joints, rotors):
+    """(stamps, path times, states, law torques) of the answered states of the path part.
+
+    A state is answered when a law torque carries its stamp; the path part is plan time in
+    [Ta, Ta + T] (to within half a period).
+    """
+    stamps, states = measured_states([raw for _, raw in captured.states], joints, rotors)
+    law = {}
+    for _, raw in captured.commanded:
+        stamp, _, _, _, effort = decode_joint_state(raw)
+        law.setdefault(stamp, effort)
+    half = setup.period_ns // 2
+    start_ns = t0_ns + round(plan.Ta * 1e9)
+    end_ns = start_ns + round(plan.T * 1e9)
+    keep = np.array([start_ns - half <= s <= end_ns + half and s in law
+                     for s in stamps.tolist()], dtype=bool)
+    times = np.clip((stamps[keep] - start_ns) / 1e9, 0.0, plan.T)
+    torques = np.array([law[s] for s in stamps[keep].tolist()], dtype=float)
+    return stamps[keep], times, states[keep], torques.reshape(len(times), len(joints))
+
+
+def run_verdict(setup, plan, t0_ns, captured, joints, rotors, r_p):
+    """(Trial, Verdict, path start stamp, path end stamp) of a run's path part.
+
+    All None if no state of the path was answered.
+    """
+    stamps, times, states, torques = path_samples(setup, plan, t0_ns, captured, joints, rotors)
+    if not len(stamps):
+        return None, None, None, None
+    trial = evaluate_stamped(setup, times, states, torques)
+    return trial, evaluate(trial, r_p), int(stamps[0]), int(stamps[-1])
+
+
+def verdict_fields(trial, verdict):
+    """The verdict's fields as the study's trials have them (fjr_controller.verdict.summary)."""
+    described = summary(trial, verdict)
+    return {key: described[key] for key in ('method', 'payload_kg', 'samples', *VERDICT_FIELDS)}
+
+
+def write_run(path, setup, captured, trial, joints, rotors, custom):
+    """The rosbag2 folder of a run: its messages, the URDF, /tf of every state, the tip.
+
+    `trial` (the path part's, or None if the run ended before it) gives /fjr/tip and
+    /fjr/tip_desired at the stamps of its samples (`custom['path_start_stamp_ns']` + t).
+    """
+    with BagWriter(path, custom) as bag:
+        for topic, kind in RUN_TOPICS.items():
+            bag.add_topic(topic, kind,
+                          LATCHED_QOS if topic == ROBOT_DESCRIPTION_TOPIC else QOS)
+        first = min((t for t, _ in captured.states), default=0)
+        bag.write(ROBOT_DESCRIPTION_TOPIC, encode_string(setup.chain.text), first)
+        for topic, messages in ((STATE_TOPIC, captured.states),
+                                (COMMAND_TOPIC, captured.commands),
+                                (COMMANDED_TOPIC, captured.commanded),
+                                (DIAGNOSTICS_TOPIC, captured.diagnostics)):
+            for arrival, raw in messages:
+                bag.write(topic, raw, arrival)
+        stamps, states = measured_states([raw for _, raw in captured.states], joints, rotors)
+        base, names = frames(setup.config.robot)
+        for stamp, frame_poses in zip(stamps.tolist(), link_poses(
+                setup.config.robot, states[:, :len(joints)])):
+            bag.write(TF_TOPIC, encode_tf(stamp, base, names, frame_poses), stamp)
+        if trial is None or not len(trial.t):
+            return
+        start = int(custom['path_start_stamp_ns'])
+        for k, t in enumerate(trial.t.tolist()):
+            stamp = start + round(t * 1e9)
+            bag.write('/fjr/tip', encode_point_stamped(stamp, *trial.tip[k], base), stamp)
+            bag.write('/fjr/tip_desired', encode_point_stamped(stamp, *trial.tip_d[k], base),
+                      stamp)
+
+
+def run_custom(setup, plan, outcome):
+    """custom_data of a run's recording: what reproduces it and how it ended (texts)."""
+    return {'fjr_version': __version__, 'method': setup.config.controller.method,
+            'payload_kg': repr(setup.payload), 'config': config_yaml(setup.config),
+            'plan': json.dumps({'approach_s': plan.Ta, 'stop_s': plan.Ts,
+                                'q_start': plan.approach.start[0].tolist()}) if plan else '',
+            **{k: v if isinstance(v, str) else json.dumps(v) for k, v in outcome.items()}}

@@ -1,0 +1,74 @@
+"""An emulated real arm: the simulated plant running free on the wall clock (pure: no rclpy).
+
+A real arm behind ros2_control does not wait for its controller: its physics goes on at the
+control rate with whatever command the hardware last got (forward_command_controller holds it),
+and its driver publishes a stamped state every period. FreeRun is that, around fjr_sim.plant:
+
+* time: sample k is due at `start_ns + k·period`; `advance(now_ns)` integrates every period due
+  by now (one fixed period each, never the measured wall time: a late timer makes a burst of
+  states, as a driver that stalled and caught up does) and returns them to publish, each
+  stamped with its due time (the driver's clock);
+* the command: the last one received is held (zero-order hold); before the first one, the
+  torque that holds the arm at rest where it started (its brakes, in effect); after
+  `timeout_ns` without a command, zero torque (the hardware interface's command timeout);
+* the payload is what is mounted: the plant's truth, unknown to the controller.
+"""
+
+from typing import NamedTuple
+
+MAX_BURST = 1000  # periods integrated at once at most: a timer late by more drops them
+
+
+class Sample(NamedTuple):
+    """One state as the driver publishes it."""
+
+    stamp_ns: int  # the driver's clock [ns]
+    measured: tuple  # what the sensors give (fjr_sim.state layout)
+    state: tuple  # the true state
+    applied: tuple  # the torque applied over the period that ended here [N·m]
+
+
+class FreeRun:
+    """`plant` (fjr_sim.plant.Plant) free on the wall clock from `start_ns`."""
+
+    def __init__(self, plant, period_ns, start_ns, hold, timeout_ns):
+        self.plant, self.period_ns, self.start_ns = plant, period_ns, start_ns
+        self.timeout_ns = timeout_ns
+        self._command = tuple(hold)  # until the first command comes
+        self._commanded_ns = None  # when the last command came
+        self.timed_out = False  # the torque is zero since the command timeout
+        self.dropped = 0  # periods not integrated because a timer was too late
+        self._began = False  # the state at start was published
+
+    def command(self, tau, now_ns):
+        """A command `tau` [N·m] arrived at `now_ns`: held from the next period on."""
+        self._command = tuple(tau)
+        self._commanded_ns = now_ns
+        self.timed_out = False
+
+    def advance(self, now_ns):
+        """The Samples of every period due by `now_ns` (the state at start first, once)."""
+        out = []
+        if not self._began:
+            self._began = True
+            out.append(self._sample(self._command))
+        due = (now_ns - self.start_ns) // self.period_ns - self.plant.steps
+        if due > MAX_BURST:
+            self.dropped += due - MAX_BURST
+            self.start_ns += (due - MAX_BURST) * self.period_ns
+            due = MAX_BURST
+        for _ in range(max(due, 0)):
+            stamp = self.start_ns + (self.plant.steps + 1) * self.period_ns
+            if (self._commanded_ns is not None
+                    and stamp - self._commanded_ns > self.timeout_ns):
+                self.timed_out = True
+            applied = self.plant.step(self._torque())
+            out.append(self._sample(applied))
+        return out
+
+    def _torque(self):
+        return tuple(0.0 for _ in self._command) if self.timed_out else self._command
+
+    def _sample(self, applied):
+        stamp = self.start_ns + self.plant.steps * self.period_ns
+        return Sample(stamp, tuple(self.plant.measurement()), self.plant.state, applied)

@@ -1,0 +1,250 @@
+"""The pure pieces of a run on a real arm, each against an independent reference.
+
+The plan, the hold, the follower, timing, the guided search, the emulated arm's clock and the
+evaluation from stamps.
+
+References: the plan's segments against their boundary conditions (the jets they must match,
+exactly up to rounding, 1e-9) and against finite differences of themselves (1e-5 relative);
+the plan's and the follower's torques against fjr_controller.trial's law and the motor band
+formula of eq. 9 written out here; the emulated arm against fjr_sim.plant.Plant stepped by hand
+with the same commands (bit for bit); timing percentiles against numpy on the same values; the
+guided search against fjr_dlcc.search on the same feasibility function; evaluate_stamped at the
+control samples against evaluate_samples (bit for bit).
+"""
+
+import math
+
+from conftest import PAPER_YAML, REPO
+import numpy as np
+import pytest
+
+from fjr_controller.follower import Follower, LawRefusedError
+from fjr_controller.plan import ORDER, Plan, Segment, Stop, utilization
+from fjr_controller.timing import BIN_NS, Timing
+from fjr_controller.trial import evaluate_samples, evaluate_stamped, setup_trial, simulate_fast
+from fjr_dlcc.guided_search import GuidedSearch
+from fjr_dlcc.search import search
+from fjr_sim.free_run import FreeRun
+from fjr_sim.params import ConfigError, load_config
+from fjr_sim.plant import Plant
+
+REST_TO_REST = REPO / 'config' / 'paper_rest_to_rest.yaml'
+
+
+@pytest.fixture(scope='module')
+def rest_to_rest():
+    """The paper's arm on its rest-to-rest 8 s path (the hardware flow's task)."""
+    return load_config(PAPER_YAML, REST_TO_REST)
+
+
+def test_the_rest_to_rest_path_starts_and_ends_at_rest(rest_to_rest, paper_config):
+    """Reference: the overlay's polynomial; its ends are the paper path's ends, at rest."""
+    setup = setup_trial(rest_to_rest, 0.0)
+    paper = setup_trial(paper_config, 0.0).reference.R
+    R = setup.reference.R
+    n = 2
+    assert np.allclose(R[:n, 0], paper[:n, 0], atol=1e-12)
+    assert np.allclose(R[:n, -1], paper[:n, -1], atol=1e-9)
+    assert np.allclose(R[n:, 0], 0.0, atol=1e-15) and np.allclose(R[n:, -1], 0.0, atol=1e-9)
+
+
+def test_a_segment_matches_both_jets_and_is_its_own_derivative():
+    """The degree-9 polynomial hits both 5 × n jets; its derivatives by finite differences."""
+    rng = np.random.default_rng(3)
+    start, end = rng.normal(size=(5, 2)), rng.normal(size=(5, 2))
+    segment = Segment(start, end, 2.5)
+    assert np.allclose(segment.jet(0.0), start, atol=1e-9)
+    assert np.allclose(segment.jet(2.5), end, atol=1e-9)
+    h, s = 1e-6, 1.1
+    for k in range(ORDER):
+        numeric = (segment.jet(s + h)[k] - segment.jet(s - h)[k]) / (2 * h)
+        assert np.allclose(numeric, segment.jet(s)[k + 1], rtol=1e-5, atol=1e-5)
+    times = np.linspace(0.0, 2.5, 9)
+    assert np.allclose(segment.jets(times), [segment.jet(t) for t in times], atol=1e-12)
+
+
+def test_the_plan_joins_its_segments_smoothly_and_keeps_to_the_band(rest_to_rest):
+    """C⁴ at both junctions; the approach and stop within MARGIN (or the band) everywhere."""
+    setup = setup_trial(rest_to_rest, 1.0)
+    q0 = setup.reference.R[:2, 0] + np.array([0.1, -0.1])
+    plan = Plan(rest_to_rest, 1.0, q0)
+    for tau in (plan.Ta, plan.Ta + plan.T):
+        assert np.allclose(plan.column(tau - 1e-9), plan.column(tau + 1e-9), atol=1e-6)
+    assert np.allclose(plan.column(0.0)[:2], q0) and np.allclose(plan.column(0.0)[2:], 0.0)
+    after = plan.column(plan.duration + 1.0)
+    assert np.allclose(after[2:], 0.0)
+    jets = plan.approach.jets(np.linspace(0.0, plan.Ta, 200))
+    assert utilization(rest_to_rest.robot, rest_to_rest.motor, 1.0, jets) <= 0.8 + 1e-12
+    same = Plan(rest_to_rest, 1.0, q0, (plan.Ta, plan.Ts))
+    assert np.array_equal(same.column(1.234), plan.column(1.234))
+
+
+def test_the_utilization_is_eq_9_of_the_flexible_inverse_dynamics(rest_to_rest):
+    """Reference: τ = Jr·θ̈ + K·(θ − q) along the path, written out with the trial's reference."""
+    setup = setup_trial(rest_to_rest, 1.0)
+    R = setup.reference.R[:, ::400].T.reshape(-1, 5, 2)
+    from fjr_sim import robot as robots
+
+    numeric = robots.numeric(rest_to_rest.robot)
+    p = setup.pp
+    worst = 0.0
+    for jet in R:
+        s, ds, dds = numeric.inverse_dynamics_jet(*jet, p)
+        th, dth, ddth = jet[0] + s / 20.0, jet[1] + ds / 20.0, jet[2] + dds / 20.0
+        tau = 3.0 * ddth + 20.0 * (th - jet[0])
+        for i in range(2):
+            top = 0.424 - 0.424 / 1.0 * dth[i]
+            bottom = -0.424 - 0.424 / 1.0 * dth[i]
+            worst = max(worst, tau[i] / top if tau[i] >= 0 else tau[i] / bottom)
+    assert utilization(rest_to_rest.robot, rest_to_rest.motor, 1.0, R) == pytest.approx(
+        worst, rel=1e-12)
+
+
+def test_a_hold_at_rest_stays_and_one_from_motion_comes_to_rest(paper_config):
+    """Stop: at rest it holds the pose exactly; from mid-path motion the arm stops.
+
+    Reference: the plant (fjr_sim.plant) under link_fl following Stop with one period of
+    actuation delay, as on a real arm; at rest after the stop to 1e-9 rad/s.
+    """
+    x = np.array((0.2, 1.2, 0.2, 1.2, 0.0, 0.0, 0.0, 0.0))
+    stop = Stop(paper_config, 0.0, x)
+    assert np.allclose(stop.column(0.0)[:2], x[:2]) and np.allclose(stop.column(9.0)[:2], x[:2])
+    setup = setup_trial(paper_config, 0.5)
+    moving = tuple(simulate_fast(setup).states[2500])
+    follower = Follower(setup_trial(paper_config, 0.5), 'hold', hardware=True)
+    plant = Plant(paper_config.robot, paper_config.motor, paper_config.plant, 0.5,
+                  setup.period_ns, moving)
+    held = (0.0, 0.0)
+    for k in range(8000):
+        answer = follower.answer(k * setup.period_ns, plant.state)
+        plant.step(held)
+        held = answer.command
+    assert max(abs(v) for v in plant.state[4:]) < 1e-9
+
+
+def test_the_follower_clamps_to_the_band_on_a_real_arm_only(paper_config):
+    """Hardware: the command is the law's clamped by eq. 9 at the measured rotor speed."""
+    setup = setup_trial(paper_config, 0.0)
+    x = (*setup.x0[:4], 0.0, 0.0, 0.5, -0.5)  # rotor speeds ±0.5 rad/s
+    law = setup_trial(paper_config, 0.0).law.torque(0.0, x)
+    plain = Follower(setup_trial(paper_config, 0.0), 'path').answer(0, x)
+    assert plain.command == plain.law == law and not plain.clamped
+    hardware = Follower(setup_trial(paper_config, 0.0), 'path', hardware=True).answer(0, x)
+    lo = [-0.424 - 0.424 * 0.5, -0.424 + 0.424 * 0.5]
+    hi = [0.424 - 0.424 * 0.5, 0.424 + 0.424 * 0.5]
+    expected = tuple(min(max(t, a), b) for t, a, b in zip(law, lo, hi))
+    assert hardware.law == law and hardware.command == expected
+    assert hardware.clamped == (expected != law)
+
+
+@pytest.mark.parametrize(('kind', 'options', 'message'), [
+    ('pursue', {}, "reference = 'pursue' is not one of"),
+    ('plan', {}, 'reference = plan needs plan_start'),
+    ('hold', {'hold_pose': (0.1,)}, 'hold_pose needs 2 finite values'),
+    ('plan', {'plan_start': (0.1, math.nan)}, 'plan_start needs 2 finite values'),
+    ('plan', {'plan_start': (0.1, 0.2), 'plan_durations': (1.0, 0.0)},
+     'plan_durations must be positive'),
+])
+def test_bad_follower_settings_are_refused_naming_them(paper_config, kind, options, message):
+    with pytest.raises(ConfigError, match=message):
+        Follower(setup_trial(paper_config, 0.0), kind, **options)
+
+
+def test_a_law_that_gives_no_torque_is_a_refusal(paper_config):
+    setup = setup_trial(paper_config, 0.0)
+    with pytest.raises(LawRefusedError, match='not finite'):
+        Follower(setup, 'path').answer(0, (math.nan,) * 8)
+
+
+def test_the_emulated_arm_is_the_plant_stepped_with_the_commands_held(paper_config):
+    """FreeRun: every due period one Plant step with the last command; stamps on the grid.
+
+    Reference: a Plant stepped by hand with the same commands, bit for bit; before the first
+    command the holding torque, after the timeout zero torque.
+    """
+    c = paper_config
+    x0 = (0.2, 1.2, 0.2, 1.2, 0.0, 0.0, 0.0, 0.0)
+    period = c.controller.period_ns
+
+    def plant():
+        return Plant(c.robot, c.motor, c.plant, 0.0, period, x0)
+
+    run = FreeRun(plant(), period, 1_000, (0.01, -0.01), timeout_ns=5 * period)
+    reference = plant()
+    samples = run.advance(1_000 + 3 * period + 17)  # the start and three periods
+    assert [s.stamp_ns for s in samples] == [1_000 + k * period for k in range(4)]
+    for _ in range(3):
+        reference.step((0.01, -0.01))
+    assert samples[-1].state == reference.state
+    run.command((0.1, 0.2), 1_000 + 3 * period + 20)
+    samples = run.advance(1_000 + 6 * period)
+    for _ in range(3):
+        reference.step((0.1, 0.2))
+    assert samples[-1].state == reference.state and samples[-1].applied == (0.1, 0.2)
+    run.advance(1_000 + 20 * period)  # no command for more than 5 periods: zero torque
+    assert run.timed_out
+    for k in range(7, 21):
+        reference.step((0.1, 0.2) if k * period - 3 * period - 20 <= 5 * period else (0.0, 0.0))
+    assert run.plant.state == reference.state
+
+
+def test_timing_percentiles_and_counts():
+    """Reference: numpy's percentiles of the same latencies, to one bin; counted gaps."""
+    rng = np.random.default_rng(5)
+    period = 1_000_000
+    timing = Timing(period)
+    latencies = rng.gamma(2.0, 150_000.0, size=5000).astype(np.int64)
+    stamp = 0
+    for k, latency in enumerate(latencies):
+        stamp += period if k % 100 else 3 * period  # a late state every 100
+        timing.state(stamp)
+        timing.answered_state(stamp, stamp + 10, stamp + int(latency))
+    timing.state(stamp)  # a duplicate, unanswered
+    s = timing.summary()
+    assert abs(s['latency_p50_ms'] * 1e6 - np.percentile(latencies, 50)) <= BIN_NS
+    assert abs(s['latency_p99_ms'] * 1e6 - np.percentile(latencies, 99)) <= BIN_NS
+    assert s['latency_max_ms'] == latencies.max() / 1e6
+    assert s['late_states'] == 49 and s['duplicated_states'] == 1
+    assert s['unanswered_within_period'] == int((latencies > period).sum()) + 1
+
+
+def feasible_below(limit):
+    """A feasibility function: passes below `limit` [kg]."""
+    class Outcome:
+        def __init__(self, passed):
+            self.passed = passed
+    return lambda m: Outcome(m < limit)
+
+
+@pytest.mark.parametrize('limit', [0.0, 0.3, 1.234, 7.77])
+def test_the_guided_search_follows_the_studys_rule(limit):
+    """Proposing what fjr_dlcc.search would try (probes off), it ends at the same DLCC."""
+    guided = GuidedSearch(0.25, 0.005, 10.0)
+    passes = feasible_below(limit)
+    while (m := guided.proposal()) is not None:
+        guided.report(m, passes(m).passed)
+    reference = search(passes, 0.25, 0.005, 10.0, probe_steps=0)
+    assert guided.dlcc == reference.dlcc
+    assert [m for m, _ in guided.trials] == [m for m, _ in reference.trials]
+
+
+def test_the_guided_search_goes_on_from_the_mass_mounted():
+    """Another mass than proposed: the search goes on from what was run."""
+    guided = GuidedSearch(0.5, 0.1, 5.0)
+    guided.report(0.0, True)
+    assert guided.proposal() == 0.5
+    guided.report(0.6, True)  # mounted 0.6 kg instead
+    assert guided.proposal() == pytest.approx(1.1)
+    guided.report(1.1, False)
+    assert guided.proposal() == pytest.approx(0.85)
+
+
+def test_evaluate_stamped_at_the_samples_is_evaluate_samples(paper_config):
+    """At the control samples, with the true states, both evaluations agree bit for bit."""
+    setup = setup_trial(paper_config, 1.0)
+    states, commands, reason, _ = simulate_fast(setup)
+    reference = evaluate_samples(setup, states, commands, reason)
+    stamped = evaluate_stamped(setup, setup.reference.times[:len(states)], states, commands)
+    for name in ('tip', 'tip_d', 'tip_error', 'joint_utilization', 'tau'):
+        assert np.array_equal(getattr(stamped, name), getattr(reference, name)), name
+    assert stamped.complete
