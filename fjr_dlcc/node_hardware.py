@@ -60,6 +60,7 @@ from fjr_dlcc.hardware_run import (
 )
 from fjr_dlcc.signals import Interrupted, Interruption
 from fjr_dlcc.store import OutputFolderError, check_writable
+from fjr_dlcc.study import study_method
 from fjr_ros.calls import CallError, NodeCalls
 from fjr_ros.graph import publisher_names
 from fjr_ros.loop import SubscriptionLoop
@@ -284,6 +285,9 @@ class HardwareSupervisor(Node):
             self.follow(config, payload, 'hold')
             q_start = self.at_rest(joints, rotors)
             plan = Plan(config, payload, q_start)
+            self.get_logger().info(
+                f'{self.activity}: approach {plan.Ta:g} s from {q_start.tolist()}, path '
+                f'{plan.T:g} s, stop {plan.Ts:g} s')
             with self._lock:
                 self._capture = captured
             status = self.follow(config, payload, 'plan', plan_start=q_start,
@@ -324,6 +328,7 @@ class HardwareSupervisor(Node):
         t0 = None
         last_graph = 0.0
         began = time.monotonic()
+        on_path = False
         while True:
             self._check_signals()
             time.sleep(WATCH_S)
@@ -355,6 +360,9 @@ class HardwareSupervisor(Node):
                 if foreign:
                     raise AbortedError(f'{COMMAND_TOPIC} is also published by '
                                        f'{", ".join(foreign)}')
+            if not on_path and tau >= plan.Ta:
+                on_path = True
+                self.get_logger().info(f'{self.activity}: on the path')
             if tau > plan.duration + SETTLE_S:
                 return
 
@@ -444,10 +452,12 @@ class HardwareSupervisor(Node):
             guided.report(mass, summary['passed'])
             print(f'run {len(runs) - 1}: {mass:g} kg '
                   f'{"passed" if summary["passed"] else "failed"}', flush=True)
-        result = {'dlcc_kg': guided.dlcc, 'note': guided.note, 'runs': runs,
-                  'aborted': runs[-1]['aborted'] if code else ''}
+        simulated = study_method(config, config.controller.method).search.dlcc
+        result = {'dlcc_kg': guided.dlcc, 'simulated_dlcc_kg': simulated, 'note': guided.note,
+                  'runs': runs, 'aborted': runs[-1]['aborted'] if code else ''}
         if not code:
-            print(f'experimental DLCC: {guided.dlcc:g} kg', flush=True)
+            print(f'experimental DLCC: {guided.dlcc:g} kg (simulated: {simulated:g} kg, the '
+                  'same configuration in process)', flush=True)
         return result, code
 
 

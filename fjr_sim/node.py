@@ -77,6 +77,7 @@ from fjr_sim.params import ConfigError
 from fjr_sim.path import PathError
 from fjr_sim.plant import Plant, divergence_reason
 from fjr_sim.state import joint_state_names, state_slices
+from fjr_sim.ticker import Ticker
 from fjr_sim.topics import (
     CLOCK_TOPIC,
     COMMAND_TOPIC,
@@ -157,8 +158,7 @@ class PlantNode(Node):
         self.create_service(Trigger, '~/stop', self._on_stop)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.2, self._check_timeout, clock=steady)
-        self._steady = steady
-        self._step_timer = None
+        self._ticker = None  # steps the arm in mode free
         self._run_id = 0
         self._running = False
         self._resets = 0  # ~/reset calls since the last start
@@ -172,7 +172,8 @@ class PlantNode(Node):
             f'{self._period_ns} ns, {self._steps_total} steps per trial')
 
     def destroy_node(self):
-        """Stop the subscription thread, then destroy the node."""
+        """Stop the arm's and the subscriptions' threads, then destroy the node."""
+        self._stop_timer()
         self._loop.stop()
         super().destroy_node()
 
@@ -272,9 +273,9 @@ class PlantNode(Node):
         self._steady0, self._wall0 = time.monotonic_ns(), time.time_ns()
         self._free = FreeRun(self._plant, self._period_ns, self._steady0, hold.tolist(),
                              round(self._timeout * 1e9))
-        self._step_timer = self.create_timer(self._period_ns / 1e9, self._on_tick,
-                                             clock=self._steady)
         self._on_tick()  # the state at rest, at once
+        self._ticker = Ticker(self._period_ns, self._on_tick, 'plant-arm')
+        self._ticker.start()
 
     def _on_reset(self, request, response):
         try:
@@ -402,7 +403,7 @@ class PlantNode(Node):
     def _on_tick(self):
         """Mode free: publish every state due by now; a runaway arm stops (it trips)."""
         with self._loop.lock:
-            if self._free is None:
+            if self._free is None or not self.context.ok():  # (shutting down: Ctrl-C)
                 return
             was_timed_out = self._free.timed_out
             for sample in self._free.advance(time.monotonic_ns()):
@@ -520,9 +521,9 @@ class PlantNode(Node):
                                             'fjr_sim', values))
 
     def _stop_timer(self):
-        if self._step_timer is not None:
-            self.destroy_timer(self._step_timer)
-            self._step_timer = None
+        if self._ticker is not None:
+            self._ticker.stop()
+            self._ticker = None
 
 
 def marker(style, frame_id=''):
