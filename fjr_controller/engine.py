@@ -2,8 +2,12 @@
 
 One control sample k is
 
-    m_k = sense(x_k),  seen = m_{k−d} (m_0 while k < d),  tau_k = law(seen, r_k),
+    m_k = sense(x_k),  seen = m_{k−d} (m_0 while k < d),  tau_k = law(x̂_k, r_k),
     x_{k+1} = RK4(x_k, band(tau_k))
+
+where x̂_k is `seen` rolled forward through the controller's model (pm) under the last p
+commands it sent, oldest first (controller.predict_steps = p; only those sent so far while
+k < p; x̂_k = seen for p = 0): fjr_controller.predictor, with the same step expressions.
 
 with the same expressions as the reference loop (fjr_controller.trial.simulate: the Plant,
 fjr_sim.sensing.Sensor and the law Function), so both give the same numbers bit for bit.
@@ -73,13 +77,14 @@ def design_state_function(chain, gravity, method):
 
 
 @functools.lru_cache(maxsize=32)
-def chunk_function(chain, gravity, method, substeps, delay, noisy, quantize):
+def chunk_function(chain, gravity, method, substeps, delay, noisy, quantize, predict=0):
     """The compiled Function of CHUNK fused samples (see the module docstring)."""
-    return compiled(chunk_definition(chain, gravity, method, substeps, delay, noisy, quantize))
+    return compiled(chunk_definition(chain, gravity, method, substeps, delay, noisy, quantize,
+                                     predict))
 
 
 @functools.lru_cache(maxsize=32)
-def chunk_definition(chain, gravity, method, substeps, delay, noisy, quantize):
+def chunk_definition(chain, gravity, method, substeps, delay, noisy, quantize, predict=0):
     """The chunk Function before compilation (it runs in CasADi's virtual machine).
 
     Kept: fjr_dlcc.fingerprint hashes its C text before the study compiles it, and building
@@ -99,19 +104,32 @@ def chunk_definition(chain, gravity, method, substeps, delay, noisy, quantize):
         seen, line_next = line[:width], ca.vertcat(line[width:], m)
     else:
         seen, line_next = m, line
-    tau_cmd = spec.torque(arm, seen, r, pm, gains)
+    ring, count = ca.SX.sym('ring', n * predict), ca.SX.sym('count', 1 if predict else 0)
+    x_hat = seen
+    for j in range(predict):  # the commands sent, oldest first; those not sent yet skipped
+        stepped, _ = step_expressions(arm, x_hat, ring[j * n:(j + 1) * n], pm, motor, h,
+                                      substeps)
+        x_hat = ca.if_else(count[0] >= predict - j, stepped, x_hat)
+    tau_cmd = spec.torque(arm, x_hat, r, pm, gains)
     x_next, _ = step_expressions(arm, x, tau_cmd, pp, motor, h, substeps)
+    if predict:
+        ring_next = ca.vertcat(ring[n:], tau_cmd)
+        count_next = ca.fmin(count + 1, predict)
+    else:
+        ring_next, count_next = ring, count
     inputs = [r, w, pp, pm, gains, motor, h, res]
-    body = ca.Function('body', [ca.vertcat(x, line), *inputs],
-                       [ca.vertcat(x_next, line_next), seen, tau_cmd], {'cse': True})
+    body = ca.Function('body', [ca.vertcat(x, line, ring, count), *inputs],
+                       [ca.vertcat(x_next, line_next, ring_next, count_next), seen, tau_cmd],
+                       {'cse': True})
     accumulate = body.mapaccum('accumulate', CHUNK, 1, {'base': BASE})
     symbols = [ca.MX.sym(name, s.shape[0], CHUNK if name in ('R', 'W') else 1)
                for name, s in zip(('R', 'W', 'pp', 'pm', 'gains', 'motor', 'h', 'res'), inputs)]
-    acc0 = ca.MX.sym('acc', width * (1 + delay))
+    acc0 = ca.MX.sym('acc', width * (1 + delay) + n * predict + (1 if predict else 0))
     repeated = [s if s.shape[1] == CHUNK or s.shape[0] == 0 else ca.repmat(s, 1, CHUNK)
                 for s in symbols]
     A, SEEN, TAU = accumulate(acc0, *repeated)
-    name = f'fjr_trial_{method}_n{n}_s{substeps}_d{delay}_{int(noisy)}{int(quantize)}'
+    name = (f'fjr_trial_{method}_n{n}_s{substeps}_d{delay}_{int(noisy)}{int(quantize)}'
+            + (f'_p{predict}' if predict else ''))
     return ca.Function(name, [acc0, *symbols], [A[:width, :], SEEN, TAU, A[:, -1]],
                        ['acc', 'R', 'W', 'pp', 'pm', 'gains', 'motor', 'h', 'res'],
                        ['X', 'SEEN', 'TAU', 'acc_end'])
@@ -130,17 +148,20 @@ def _buffered(f):
 
 
 def run_chunks(chain, gravity, method, substeps, sensing, x0, m0, R, W, pp, pm, gains, motor, h,
-               stops):
+               stops, predict=0):
     """States (k × 4n, x_0 first), commands and measurements of up to R's columns of samples.
 
     `stops(states, commands)` tells whether a chunk's rows (the states after each sample and
     the commands) contain where the trial stops; the engine then ends after that chunk and
-    returns all rows computed (the caller cuts). m0 is the measurement of sample 0.
+    returns all rows computed (the caller cuts). m0 is the measurement of sample 0; `predict`
+    the periods the law predicts ahead (controller.predict_steps).
     """
     d, noisy, quantize = sensing_structure(sensing)
-    call = _buffered(chunk_function(chain, gravity, method, substeps, d, noisy, quantize))
+    call = _buffered(chunk_function(chain, gravity, method, substeps, d, noisy, quantize,
+                                    predict))
     samples = R.shape[1]
-    acc = np.concatenate([x0, *([m0] * d)])
+    n = len(x0) // 4
+    acc = np.concatenate([x0, *([m0] * d), np.zeros(n * predict + (1 if predict else 0))])
     states, seen, taus = [np.asarray(x0, dtype=float)[None, :]], [], []
     res = np.array([sensing.encoder_resolution]) if quantize else np.zeros(0)
     for start in range(0, samples, CHUNK):

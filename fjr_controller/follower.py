@@ -13,6 +13,12 @@ reset, in the time of that state's stamps:
 On a real arm (`hardware`) each command is clamped to the motor band at the measured rotor
 speed (the motors cannot give more; the clamps are counted), and the law's own torque is kept:
 a verdict judges the commanded torque, not what the band let through.
+
+With controller.predict_steps = p the law acts on the state its model predicts p periods on
+(fjr_controller.predictor). In the simulated lockstep a stamp is the sample's time (a sensing
+delay makes the measurement older than it), so the prediction is the state now; on a real arm a
+stamp is the measurement's time and a command acts from the next period, so the law also looks
+p periods ahead on the reference: t + p·period.
 """
 
 import math
@@ -21,6 +27,7 @@ from typing import NamedTuple
 import numpy as np
 
 from fjr_controller.plan import Hold, Plan, Stop
+from fjr_controller.predictor import Predictor
 from fjr_controller.trial import torque_reason
 from fjr_sim.motor_band import band
 from fjr_sim.params import ConfigError
@@ -73,6 +80,8 @@ class Follower:
             self.law.reference = Hold(hold_pose)
         self._hold_at_first = kind == 'hold' and not hold_pose
         self._config, self._payload = setup.config, setup.model_payload
+        self.predictor = Predictor(setup)
+        self._ahead_s = self.predictor.steps * setup.period_ns / 1e9 if hardware else 0.0
         self._motor, self._dth = setup.motor, state_slices(n)[3]
         self._q = state_slices(n)[0]
         self.t0 = None  # stamp of the first state [ns]
@@ -83,15 +92,17 @@ class Follower:
             self.t0 = stamp_ns
             if self._hold_at_first:
                 self.law.reference = Stop(self._config, self._payload, x)
-        t = (stamp_ns - self.t0) / 1e9
+        t = (stamp_ns - self.t0) / 1e9 + self._ahead_s
         try:
-            tau = self.law.torque(t, x)
+            tau = self.law.torque(t, self.predictor.ahead(x))
         except (ArithmeticError, ValueError) as error:
             raise LawRefusedError(f'the law failed at t = {t:.6g} s: {error}') from None
         if not all(map(math.isfinite, tau)):
             raise LawRefusedError(torque_reason(tau), tau)
         if not self.hardware:
+            self.predictor.sent(tau)
             return Answer(tau, tau, False)
         lo, hi = band(self._motor, np.asarray(x[self._dth]))
         command = tuple(np.minimum(np.maximum(tau, lo), hi).tolist())
+        self.predictor.sent(command)
         return Answer(tau, command, command != tau)

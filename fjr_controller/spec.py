@@ -32,6 +32,10 @@ class ControllerSpec:
     model_knows_payload: bool = flag("the controller's model carries the true payload", True)
     model_payload: float = number("payload in the controller's model when it does not know the "
                                   'true one [kg]', 0.0, **NON_NEGATIVE)
+    predict_steps: int = number('periods the law looks ahead: it acts on the state its model '
+                                'predicts that many periods after the one it sees, under the '
+                                'commands it sent; compensates a delay of as many periods '
+                                '(0: none) [-]', 0, 0, 100, integer=True)
 
     def __post_init__(self):
         validate_fields(self, 'controller')

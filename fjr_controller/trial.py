@@ -21,6 +21,7 @@ import numpy as np
 from fjr_controller import engine
 from fjr_controller.gains import resolve_gains
 from fjr_controller.laws import LAWS
+from fjr_controller.predictor import Predictor
 from fjr_controller.reference import path_reference
 from fjr_controller.verdict import evaluate, summary
 from fjr_sim import files
@@ -115,13 +116,15 @@ def simulate(setup):
     """The reference loop, one sample at a time; returns its Samples.
 
     At each sample k: record the true state and what the sensors give, stop if it ran away,
-    compute the command from the measurement, stop if it is not finite, and (k < N) hold it,
-    clipped to the motor band, over one period. The ROS nodes run this loop across processes.
+    compute the command from the measurement (looked ahead by controller.predict_steps:
+    fjr_controller.predictor), stop if it is not finite, and (k < N) hold it, clipped to the
+    motor band, over one period. The ROS nodes run this loop across processes.
     """
     c = setup.config
     plant = Plant(c.robot, c.motor, c.plant, setup.payload, setup.period_ns, setup.x0,
                   c.sensing, c.plant_error)
     torque = setup.law.torque
+    predictor = Predictor(setup)
     states, measured, commands = [], [], []
     reason = ''
     for k in range(setup.steps + 1):
@@ -133,7 +136,8 @@ def simulate(setup):
         if reason:
             commands.append((math.nan,) * plant.n)
             break
-        tau = torque(t, seen)
+        tau = torque(t, predictor.ahead(seen))
+        predictor.sent(tau)
         commands.append(tau)
         if not all(math.isfinite(v) for v in tau):
             reason = torque_reason(tau)
@@ -188,7 +192,8 @@ def simulate_fast(setup):
     states, taus, seen = engine.run_chunks(
         setup.chain, c.robot.gravity, c.controller.method, spec.substeps, sensing, x0, m0,
         setup.reference.R, noise.T, setup.pp, setup.pm, np.asarray(setup.gains, dtype=float),
-        setup.motor, setup.period_ns / 1e9, lambda s, t: _runs_away(s, t, spec))
+        setup.motor, setup.period_ns / 1e9, lambda s, t: _runs_away(s, t, spec),
+        c.controller.predict_steps)
     k, kind = _stop(states, taus, spec)
     reason = ''
     if kind == 'state':

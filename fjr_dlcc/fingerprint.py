@@ -116,10 +116,10 @@ def robot_files(robot):
 
 
 @functools.lru_cache(maxsize=64)
-def _method_keys(chain, gravity, method, substeps, delay, noisy, quantize):
+def _method_keys(chain, gravity, method, substeps, delay, noisy, quantize, predict):
     return {
         f'engine {method}': cache_key(engine.chunk_definition(
-            chain, gravity, method, substeps, delay, noisy, quantize)),
+            chain, gravity, method, substeps, delay, noisy, quantize, predict)),
         f'law {method}': cache_key(engine.law_definition(chain, gravity, method)),
         f'design {method}': cache_key(engine.design_state_function(chain, gravity, method)),
     }
@@ -137,7 +137,8 @@ def function_keys(config):
     structure = engine.sensing_structure(config.sensing)  # robust draws keep it
     keys = {}
     for method in config.study.methods:
-        keys.update(_method_keys(chain, gravity, method, substeps, *structure))
+        keys.update(_method_keys(chain, gravity, method, substeps, *structure,
+                                 config.controller.predict_steps))
     keys['plant step'] = _step_key(chain, gravity, substeps)
     return keys
 

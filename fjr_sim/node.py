@@ -43,6 +43,7 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy.clock import Clock, ClockType
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -406,8 +407,13 @@ class PlantNode(Node):
             if self._free is None or not self.context.ok():  # (shutting down: Ctrl-C)
                 return
             was_timed_out = self._free.timed_out
-            for sample in self._free.advance(time.monotonic_ns()):
-                self._publish_free(sample)
+            try:
+                for sample in self._free.advance(time.monotonic_ns()):
+                    self._publish_free(sample)
+            except _rclpy.RCLError:
+                if self.context.ok():
+                    raise
+                return  # the context was shut down meanwhile (Ctrl-C)
             if self._free.timed_out and not was_timed_out:
                 self.get_logger().warning(f'no command for {self._timeout:g} s: zero torque')
             detail = self._plant.runaway()
