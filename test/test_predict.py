@@ -41,5 +41,5 @@ def test_predicting_the_delay_with_the_exact_model_undoes_it(paper_config, delay
 
 @pytest.mark.parametrize('value', [-1, 101, 1.5])
 def test_predict_steps_is_refused_outside_its_range(paper_config, value):
-    with pytest.raises(ConfigError, match='controller.predict_steps'):
+    with pytest.raises(ConfigError, match=r'controller\.predict_steps'):
         replace(paper_config.controller, predict_steps=value)
