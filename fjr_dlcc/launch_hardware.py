@@ -21,6 +21,7 @@ import signal
 import sys
 
 from fjr_controller.trial import floats
+from fjr_dlcc.domain_lock import DomainInUseError, domain_claim
 from fjr_dlcc.launch_study import (
     DISCOVERY_RANGE,
     ExecutableNotFoundError,
@@ -67,9 +68,13 @@ def main(argv=None):
         return 2
     env = dict(os.environ)
     env.setdefault(DISCOVERY_RANGE, 'LOCALHOST')
-    with merged_params(config) as params:
-        return run(args, names, env, ['--params-file', params, '-p', 'use_sim_time:=false'],
-                   signalled)
+    try:
+        with domain_claim(), merged_params(config) as params:
+            return run(args, names, env, ['--params-file', params, '-p', 'use_sim_time:=false'],
+                       signalled)
+    except (DomainInUseError, ValueError) as error:  # ValueError: ROS_DOMAIN_ID not a number
+        print(f'error: {error}', file=sys.stderr)
+        return 2
 
 
 def run(args, names, env, common, signalled):

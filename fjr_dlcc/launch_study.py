@@ -30,6 +30,7 @@ import sys
 import tempfile
 import time
 
+from fjr_dlcc.domain_lock import DomainInUseError, domain_claim
 from fjr_dlcc.resume import StudyFolderError, check_study_folder
 from fjr_dlcc.store import check_folder
 from fjr_sim.params import ConfigError, default_config_path, load_config, params_document
@@ -197,9 +198,13 @@ def main(argv=None):
         return 2
     env = dict(os.environ)
     env.setdefault(DISCOVERY_RANGE, 'LOCALHOST')
-    with merged_params(config) as params:
-        return run(args, names, env, ['--params-file', params, '-p', 'use_sim_time:=true'],
-                   signalled)
+    try:
+        with domain_claim(), merged_params(config) as params:
+            return run(args, names, env, ['--params-file', params, '-p', 'use_sim_time:=true'],
+                       signalled)
+    except (DomainInUseError, ValueError) as error:  # ValueError: ROS_DOMAIN_ID not a number
+        print(f'error: {error}', file=sys.stderr)
+        return 2
 
 
 @contextmanager
@@ -226,8 +231,10 @@ def run(args, names, env, common, signalled):
     supervisor = None
     code = 0
     try:
-        named[start('plant', common, env)] = 'plant'
-        named[start('controller', common, env)] = 'controller'
+        # Under the progress bar the nodes log warnings only: their lines would break its line.
+        nodes = common + ([] if args.no_progress else ['--log-level', 'warn'])
+        named[start('plant', nodes, env)] = 'plant'
+        named[start('controller', nodes, env)] = 'controller'
         options = ['-p', f'bags:={args.bags}', '-p', f'fresh:={str(args.fresh).lower()}',
                    '-p', f'progress:={str(not args.no_progress).lower()}']
         if args.out:

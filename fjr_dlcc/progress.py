@@ -1,60 +1,46 @@
-"""The study's progress bar (tqdm, on stderr): trials done out of an estimated total, with an ETA.
+"""The study's progress bar (tqdm, on stderr): searches done of all of them, with an ETA.
 
-How many trials a search takes is known only once it ends, so the total is an estimate: finished
-searches count what they ran, the others the mean of the finished ones of their kind (before any
-finished, a guess from the search settings).
+How many trials a search takes is known only once it ends, and an estimated total of trials
+moves as searches end (its ETA then misleads), so the bar counts searches, whose number is
+known from the start; the trials run so far and the last one's verdict are shown beside it.
 """
 
-import math
 import sys
 
 
-def search_trials_guess(study):
-    """Trials a search takes if its first failure comes at the 5th step (a rough prior)."""
-    bisections = max(0, math.ceil(math.log2(study.payload_step / study.tolerance)))
-    return 1 + 5 + study.probe_steps + bisections
-
-
 class Progress:
-    """Trials done against the estimated total of `kinds` (one kind name per task)."""
+    """Searches done out of `searches`; the trials so far beside."""
 
-    def __init__(self, kinds, guess, show=True, desc='DLCC study'):
-        self._kinds = list(kinds)
-        self._guess = guess
-        self._done = {}  # task index -> trials it ran
+    def __init__(self, searches, show=True, desc='DLCC study'):
+        self.searches, self.done, self.trials = searches, 0, 0
         self._bar = None
         if show:
             from tqdm import tqdm
 
-            self._bar = tqdm(total=self._estimate(), unit='trial', desc=desc, file=sys.stderr,
+            self._bar = tqdm(total=searches, unit='search', desc=desc, file=sys.stderr,
                              dynamic_ncols=True)
 
-    def _estimate(self):
-        means = {}
-        for kind in set(self._kinds):
-            counts = [n for i, n in self._done.items() if self._kinds[i] == kind]
-            means[kind] = sum(counts) / len(counts) if counts else self._guess
-        return round(sum(self._done.get(i, means[k]) for i, k in enumerate(self._kinds)))
-
     def trial(self, record):
-        """One trial ended (serial runs): show it."""
+        """One trial ended (serial runs): count and show it."""
+        self.trials += 1
         if self._bar is None:
             return
         v = record.verdict
         draw = '' if record.draw is None else f' draw {record.draw}'
-        self._bar.set_postfix_str(f'{record.trial.method}{draw} {record.payload:.4f} kg '
+        self._bar.set_postfix_str(f'{self.trials} trials; {record.trial.method}{draw} '
+                                  f'{record.payload:.4f} kg '
                                   f'{"pass" if v.passed else "fail: " + v.binding.name}')
-        self._bar.update(1)
 
-    def task(self, index, trials, counted=True):
-        """Task `index` ended after `trials` trials; `counted`: its trials were shown already."""
-        self._done[index] = trials
+    def task(self, trials, counted=True):
+        """A search ended after `trials` trials; `counted`: they were counted by `trial`."""
+        self.done += 1
+        if not counted:
+            self.trials += trials
         if self._bar is None:
             return
-        self._bar.total = max(self._estimate(), self._bar.n + (0 if counted else trials))
         if not counted:
-            self._bar.update(trials)
-        self._bar.refresh()
+            self._bar.set_postfix_str(f'{self.trials} trials')
+        self._bar.update(1)
 
     def close(self):
         """Remove the bar."""

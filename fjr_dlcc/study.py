@@ -32,7 +32,7 @@ from fjr_controller.verdict import evaluate, summary
 from fjr_dlcc import fingerprint, store
 from fjr_dlcc.coefficient import CoefficientError, load_coefficients
 from fjr_dlcc.parallel import Serial
-from fjr_dlcc.progress import Progress, search_trials_guess
+from fjr_dlcc.progress import Progress
 from fjr_dlcc.robust import draw_entry, robust_summary
 from fjr_dlcc.search import search
 from fjr_sim import __version__, files
@@ -192,16 +192,14 @@ def run_tasks(tasks, runner=run_trial, on_trial=None, executor=None, show_progre
             results[i] = kept
         else:
             pending.append(i)
-    guess = search_trials_guess(tasks[0].config.study) if tasks else 0
-    bar = Progress(['nominal' if tasks[i].draw is None else 'draw' for i in pending], guess,
-                   show_progress, desc)
+    bar = Progress(len(pending), show_progress, desc)
 
     def done(j, result):
         task = tasks[pending[j]]
         results[pending[j]] = result
         if task.draw is not None and draws is not None:
             draws.save(task.method, task.draw, result)
-        bar.task(j, trial_count(result), counted=local)
+        bar.task(trial_count(result), counted=local)
 
     try:
         if local:

@@ -4,8 +4,9 @@
   environment as `source install/setup.bash` leaves it (plus the venv's own ament prefix), and
   the node executables resolved through the ament index exactly as `ros2 run fjr <exe>` does.
 * `ros_domain_id` (session): a ROS_DOMAIN_ID in 10…100 that no other test run on this machine
-  holds (an exclusive flock on /tmp/fjr_ros_domain_<id>.lock while the session lasts) and in
-  which no node of anyone else is seen.
+  holds (an exclusive flock on /tmp/fjr_ros_domain_<id>.lock while the session lasts), no
+  launcher runs in (they hold that lock shared: fjr_dlcc.domain_lock), that is not the
+  caller's own ROS_DOMAIN_ID, and in which no node of anyone else is seen.
 * `ros_env`: the environment of every process the ROS tests start (workspace, domain,
   ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, unbuffered logs).
 * `ros_nodes`: starts node executables in their own process groups and always stops them
@@ -32,6 +33,9 @@ import time
 
 import pytest
 
+from fjr_dlcc.domain_lock import HELD_ENV
+from fjr_dlcc.domain_lock import LOCK_PATTERN as DOMAIN_LOCK
+
 REPO = Path(__file__).resolve().parent.parent
 PAPER_YAML = REPO / 'config' / 'paper.yaml'
 PACKAGE = 'fjr'
@@ -39,7 +43,7 @@ EXECUTABLES = ('plant', 'controller', 'dlcc')
 DISCOVERY_RANGE = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
 LOCALHOST = 'LOCALHOST'
 DOMAIN_IDS = range(10, 101)
-LOCK_PATTERN = '/tmp/fjr_ros_domain_{}.lock'
+LOCK_PATTERN = DOMAIN_LOCK  # launchers hold it shared: their domain is skipped
 BUILD_TIMEOUT_S = 300
 STOP_TIMEOUT_S = 5.0
 DOMAIN_CHECK_S = 1.5  # how long a candidate domain is watched for other nodes [s]
@@ -222,7 +226,10 @@ def claim_domain(ids=DOMAIN_IDS, pattern=LOCK_PATTERN, in_use=nodes_in_domain):
     nodes (a process that did not take the lock) is skipped too.
     """
     busy = {}
+    own = os.environ.get('ROS_DOMAIN_ID', '')  # the caller's own graph (a robot, a study)
     for domain in ids:
+        if own == str(domain):
+            continue
         lock = open(pattern.format(domain), 'a')  # held for the session
         try:
             fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -257,6 +264,7 @@ def node_env(workspace, domain_id, log_dir):
     env = {k: v for k, v in workspace.env.items() if k not in NOT_INHERITED}
     env.update({
         'ROS_DOMAIN_ID': str(domain_id),
+        HELD_ENV: str(domain_id),  # this test run holds it: its launchers need not claim it
         DISCOVERY_RANGE: LOCALHOST,
         'ROS_LOG_DIR': str(log_dir),
         'RCUTILS_LOGGING_BUFFERED_STREAM': '0',

@@ -14,6 +14,8 @@ import subprocess
 from conftest import PAPER_YAML, REPO
 import yaml
 
+from fjr_dlcc.domain_lock import HELD_ENV
+
 
 def reduced_config(path):
     """config/paper.yaml with a short study: feedforward only, 0.5 kg steps, 0.1 kg tolerance."""
@@ -43,6 +45,7 @@ def check_main_job(config, out, bags, ros_domain_id):
     """Run `bash run.sh study --config <config>` and check what it leaves."""
     env = {k: v for k, v in os.environ.items() if k != 'ROS_AUTOMATIC_DISCOVERY_RANGE'}
     env['ROS_DOMAIN_ID'] = str(ros_domain_id)
+    env[HELD_ENV] = str(ros_domain_id)  # the session holds it for this run
     result = subprocess.run(
         ['bash', str(REPO / 'run.sh'), 'study', '--config', str(config), '--no-progress'],
         cwd=REPO, env=env, capture_output=True, text=True, timeout=600, check=False)

@@ -47,18 +47,18 @@ def test_workers_below_one_are_refused():
     assert isinstance(parallel.executor(workers=1), parallel.Serial)
 
 
-def test_the_progress_total_is_estimated_from_finished_searches():
-    """Tasks × guess at first; then what finished searches ran, the mean for the others.
+def test_the_progress_counts_searches_of_a_known_total_and_the_trials_beside():
+    """The total is the number of searches from the start; trials are counted as they end.
 
-    Reference: the sums written out by hand.
+    Reference: the counts written out by hand (2 searches; 3 trials shown one by one, then 5
+    of a search run elsewhere).
     """
-    bar = Progress(['nominal', 'nominal', 'draw', 'draw', 'draw'], guess=10, show=False)
-    assert bar._estimate() == 50
-    bar.task(0, 14)
-    assert bar._estimate() == 14 + 14 + 30
-    bar.task(2, 6)
-    bar.task(3, 8)
-    assert bar._estimate() == 14 + 14 + 6 + 8 + 7
+    bar = Progress(2, show=False)
+    for _ in range(3):
+        bar.trial(None)
+    bar.task(3)
+    bar.task(5, counted=False)
+    assert (bar.searches, bar.done, bar.trials) == (2, 2, 8)
 
 
 def test_the_cli_joins_an_existing_scheduler(paper_config, tmp_path):
