@@ -1,0 +1,135 @@
+"""The controller on the wall clock against a 1 kHz arm: latency and states not answered in time.
+
+    python bench/hardware_timing.py                 # 60 s idle, then 60 s with a CPU hog
+    python bench/hardware_timing.py --seconds 20
+
+Builds the package (as run.sh does, bench/ros_speed.py's helpers), then per condition starts
+fjr's emulated arm (`ros2 run fjr plant` in mode free: a simulated arm stepped at 1 kHz on the
+wall clock, publishing /joint_states stamped by its clock) and fjr's controller in hardware
+mode holding it (what it does before and after a run on a real arm: the same law, every
+state), for --seconds, and reads the controller's own timing status (fjr_controller.timing, on
+/diagnostics): states per second, the latency from a state's stamp to its command leaving
+(p50, p99, max), the part of it spent in the controller (received → sent), the states not
+answered within their period, late and duplicated states. Conditions, side by side in one run:
+`idle`, then `hog` (one busy-looping process per core, ended by pid after). DDS stays on this
+host; every process it starts is stopped.
+"""
+
+import argparse
+import os
+from pathlib import Path
+import subprocess
+import sys
+import tempfile
+import time
+
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'  # before rclpy can load
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / 'bench'))
+
+from ros_speed import build_workspace, workspace_environment  # noqa: E402
+
+from fjr_dlcc.launch_study import start, stop  # noqa: E402  (no rclpy at import)
+
+PAPER = REPO / 'config' / 'paper.yaml'
+FIGURES = ('states', 'rate_hz', 'latency_p50_ms', 'latency_p99_ms', 'latency_max_ms',
+           'processing_p50_ms', 'processing_p99_ms', 'unanswered_share', 'late_states',
+           'duplicated_states')
+
+
+def timing_status(domain, seconds):
+    """The controller's timing (values) over `seconds` [s] once states flow.
+
+    When its first timing status counts states, the controller is reset (its figures start
+    again: everything before was start-up); the figures are its last status after `seconds`.
+    """
+    from diagnostic_msgs.msg import DiagnosticArray
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from std_srvs.srv import Trigger
+
+    context = Context()
+    rclpy.init(context=context, domain_id=domain)
+    node = rclpy.create_node('fjr_timing_bench', context=context)
+    statuses = []
+
+    def heard(array):
+        for status in array.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if status.name == 'fjr/controller' and values.get('event') == 'timing':
+                statuses.append(values)
+
+    node.create_subscription(DiagnosticArray, '/diagnostics', heard, 100)
+    reset = node.create_client(Trigger, '/controller/reset')
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+
+    def spin_until(done, timeout):
+        deadline = time.monotonic() + timeout
+        while not done() and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        return done()
+
+    try:
+        if not spin_until(lambda: any(int(v['states']) > 100 for v in statuses), 120.0):
+            raise RuntimeError('no states reached the controller within 120 s')
+        future = reset.call_async(Trigger.Request())
+        spin_until(future.done, 30.0)
+        statuses.clear()
+        spin_until(lambda: False, seconds)
+        final = [v for v in statuses if v.get('final') == 'false']
+        return final[-1] if final else {}
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def measure(env, domain, seconds):
+    """Run the emulated arm and the holding controller `seconds`; the last timing figures."""
+    env = dict(env, ROS_DOMAIN_ID=str(domain))
+    common = ['--params-file', str(PAPER), '-p', 'use_sim_time:=false']
+    arm = start('plant', [*common, '-p', 'mode:=free', '-p', 'command_timeout:=0.1'], env,
+                no_stdin=True)
+    controller = start('controller', [*common, '-p', 'reference:=hold', '-p', 'hardware:=true'],
+                       env, no_stdin=True)
+    try:
+        return timing_status(domain, seconds)
+    finally:
+        stop(controller)
+        stop(arm)
+
+
+def main(argv=None):
+    """Print the timing figures idle and with a CPU hog."""
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--seconds', type=float, default=60.0, help='per condition [s]')
+    parser.add_argument('--domain', type=int, default=150 + os.getpid() % 80)
+    args = parser.parse_args(argv)
+    with tempfile.TemporaryDirectory(prefix='fjr-timing-') as top:
+        top = Path(top)
+        build_workspace(top)
+        env = workspace_environment(top, args.domain)
+        os.environ.update(env)  # the ament index of this process too (executable lookups)
+        results = {}
+        for condition in ('idle', 'hog'):
+            hogs = ([subprocess.Popen([sys.executable, '-c', 'while True: pass'])
+                     for _ in range(os.cpu_count())] if condition == 'hog' else [])
+            try:
+                results[condition] = measure(env, args.domain, args.seconds)
+            finally:
+                for hog in hogs:
+                    hog.kill()
+                    hog.wait()
+    print(f'\nthe controller at 1 kHz against the emulated arm, {args.seconds:g} s each')
+    print('| figure | ' + ' | '.join(results) + ' |')
+    print('|---|' + '---:|' * len(results))
+    for figure in FIGURES:
+        print(f'| {figure} | ' + ' | '.join(r.get(figure, '-') for r in results.values()) + ' |')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
