@@ -105,16 +105,17 @@ def timed_supervisor(node_class):
     class TimedSupervisor(node_class):
         first_state = last_state = 0.0
 
-        def _on_state(self, raw):
-            now = time.perf_counter()
-            if self._capture is not None:
+        def _to_capture(self, method, raw):
+            if method == 'on_state' and self._capture is not None:
+                now = time.perf_counter()
                 if not self._capture.states:
                     self.first_state = now
                 self.last_state = now
-            super()._on_state(raw)
+            super()._to_capture(method, raw)
 
         def set_plant_clock_steps(self, steps):
-            self._set(self._plant_params, [Parameter('clock_steps', value=steps)], 'clock_steps')
+            """The plant's clock_steps from the next trial on (the supervisor sets it)."""
+            self.set_parameters([Parameter('clock_steps', value=steps)])
 
     return TimedSupervisor()
 

@@ -134,6 +134,9 @@ class SupervisorNode(Node):
                         'the controller and this node before it counts as not run [s], range '
                         '(0, inf)',
             floating_point_range=[FloatingPointRange(from_value=1e-3, to_value=LARGEST)]))
+        declare(self, 'clock_steps', 10, ParameterDescriptor(
+            description="the plant's /clock every this many control periods (set on it for "
+                        'every trial; what bags record of /clock and the tip marker)'))
         declare(self, 'progress', True, ParameterDescriptor(
             description='show a progress bar of the trials'))
         accept_integers_for_doubles(self)

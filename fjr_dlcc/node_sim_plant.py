@@ -118,6 +118,7 @@ class SimulatedPlant:
         plant = [*section_parameters(config, PLANT_SECTIONS), Parameter('payload', value=payload),
                  Parameter('initial_state', Parameter.Type.DOUBLE_ARRAY, list(setup.x0)),
                  Parameter('mode', value='lockstep'), Parameter('command_source', value=tag),
+                 Parameter('clock_steps', value=self._sup.get_parameter('clock_steps').value),
                  Parameter('request', value=request)]
         asked[names['plant']] = {p.name: p.value for p in plant}
         self._sup.calls.set_atomically('plant', plant, 'plant parameters')
