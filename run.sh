@@ -51,6 +51,24 @@ if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
 fi
 export PATH="$venv/bin:$PATH"
 
+# tf2_msgs (BSD, vendored from ros2/geometry2 0.36.4): the wheels have no /tf message package,
+# so it is built from its definitions into .venv (one time, about a minute; vendor/README.md).
+# Rebuilt when the pinned environment, the definitions or the build script change.
+for tool in cmake g++; do
+  if ! command -v "$tool" >/dev/null && [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+    echo "run.sh: installing $tool (Debian's package, to build tf2_msgs)"
+    apt-get update -qq && apt-get install -y -qq "$tool" >/dev/null
+  fi
+done
+tf_stamp="$venv/.tf2_msgs.sha256"
+tf_want=$({ cat requirements.txt tools/build_tf2_msgs.py
+            find vendor/tf2_msgs -type f | LC_ALL=C sort | xargs cat; } | sha256sum | cut -d' ' -f1)
+if [ "$(cat "$tf_stamp" 2>/dev/null)" != "$tf_want" ]; then
+  echo "run.sh: building tf2_msgs into .venv (one time)"
+  "$venv/bin/python" tools/build_tf2_msgs.py
+  echo "$tf_want" > "$tf_stamp"
+fi
+
 job="${1:-}"
 [ $# -gt 0 ] && shift
 case "$job" in
