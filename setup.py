@@ -1,4 +1,4 @@
-"""ament_python package `fjr`: `ros2 run fjr plant|controller|dlcc`."""
+"""ament_python package `fjr`: `ros2 run fjr plant|controller|dlcc|state_publisher`."""
 
 from glob import glob
 import xml.etree.ElementTree as ET
@@ -31,6 +31,7 @@ setup(
             'plant = fjr_sim.node:main',
             'controller = fjr_controller.node:main',
             'dlcc = fjr_dlcc.node:main',
+            'state_publisher = fjr_sim.state_publisher_node:main',
         ],
     },
 )

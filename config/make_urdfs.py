@@ -5,13 +5,19 @@
 Conventions: each link frame sits on its joint's axis; an inertia is about the link's centre of
 mass, in the <inertial> frame; SI units (m, kg, kg·m²), radians. Joints are `revolute` (Pinocchio
 maps `continuous` to two configuration variables); their <limit> is required by URDF but not
-used by fjr. test/test_urdf.py checks that this script reproduces the files byte for byte.
+used by fjr. Each link has simple <visual> shapes for RViz and Foxglove (fjr_sim.visuals: a
+joint housing, a rod to the next joint, a sphere at the tip), which fjr and Pinocchio ignore.
+test/test_urdf.py checks that this script reproduces the files byte for byte.
 """
 
 import math
 from pathlib import Path
+import sys
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))  # fjr_sim, when run as `python config/make_urdfs.py`
+
+from fjr_sim import visuals  # noqa: E402
 
 # fjr's config/paper.yaml arm: two uniform links, no gravity (the config carries K, Jr, motor).
 PAPER = {
@@ -20,13 +26,14 @@ PAPER = {
     'coms': (0.5, 0.5),  # joint to centre of mass [m]
     'izz': (1.0 / 12.0, 1.0 / 12.0),  # about the COM [kg·m²]
     'ixx': (1e-3, 1e-3),  # not in the paper: makes the inertia positive definite [kg·m²]
+    'radius': 0.03,  # of the drawn rods (visuals only) [m]
 }
 
 # 3-joint arm in a vertical x–y plane, chosen for issue 11 (no published source).
 PLANAR3 = {
     'lengths': (0.5, 0.4, 0.3),  # [m]
     'masses': (2.0, 1.5, 1.0),  # [kg]
-    'radius': 0.03,  # rod radius for Ixx = m·r²/2 [m]
+    'radius': 0.03,  # rod radius for Ixx = m·r²/2 [m], also of the drawn rods
 }
 
 # Unimation PUMA 560, standard DH, from P. Corke, Robotics Toolbox for MATLAB,
@@ -57,6 +64,7 @@ PUMA560 = (
 # and Ixx = Izz = 0.35 kg·m² so that the inertia is positive definite (triangle inequality holds).
 PUMA_LINK1_FILL = dict(m=1.0, I=(0.35, 0.35, 0.35))
 PUMA_TOOL = 0.1  # tool0 along z6 beyond the flange (DH frame 6): our choice, not the source [m]
+PUMA_RADIUS = 0.04  # of the drawn rods (visuals only) [m]
 
 PAPER_NOTE = """fjr paper arm, from fjr's config/paper.yaml (the paper's case study):
      l1 = l2 = 1 m, m1 = m2 = 1 kg, lc1 = lc2 = 0.5 m, Izz = 1/12 kg m2 about the COM.
@@ -94,8 +102,9 @@ def _inertial(mass, com, rpy, ixx, iyy, izz):
             f'izz="{izz!r}"/>\n    </inertial>\n')
 
 
-def _link(name, inertial=''):
-    return f'  <link name="{name}">\n{inertial}  </link>\n'
+def _link(name, inertial='', shapes=()):
+    drawn = ''.join(f'    {shape}\n' for shape in shapes)
+    return f'  <link name="{name}">\n{inertial}{drawn}  </link>\n'
 
 
 def _joint(name, kind, parent, child, xyz, rpy=(0.0, 0.0, 0.0)):
@@ -108,19 +117,30 @@ def _joint(name, kind, parent, child, xyz, rpy=(0.0, 0.0, 0.0)):
 
 
 def _header(robot, note):
-    return f'<?xml version="1.0"?>\n<!-- {note}\n-->\n<robot name="{robot}">\n'
+    materials = ''.join(f'  {m}\n' for m in visuals.MATERIALS)
+    return f'<?xml version="1.0"?>\n<!-- {note}\n-->\n<robot name="{robot}">\n{materials}'
 
 
-def planar_urdf(robot, note, lengths, masses, coms, izz, ixx):
-    """Planar serial arm: joints about z, link i along its x axis, frame `tip` at the end."""
-    parts = [_header(robot, note), _link('base_link')]
+def _shapes(end, radius):
+    """A moving link's visuals: its joint's housing, a rod to `end` (the next joint) if apart."""
+    far = any(abs(v) > 0.0 for v in end)
+    return (visuals.housing(1.5 * radius), *((visuals.rod(end, radius),) if far else ()))
+
+
+def planar_urdf(robot, note, lengths, masses, coms, izz, ixx, radius):
+    """Planar serial arm: joints about z, link i along its x axis, frame `tip` at the end.
+
+    Drawn as rods of `radius` [m].
+    """
+    parts = [_header(robot, note), _link('base_link', shapes=[visuals.base(3.0 * radius)])]
     parent, offset = 'base_link', 0.0
     for i, (length, m, c, iz, ix) in enumerate(zip(lengths, masses, coms, izz, ixx), start=1):
         parts.append(_joint(f'joint{i}', 'revolute', parent, f'link{i}', (offset, 0.0, 0.0)))
-        parts.append(_link(f'link{i}', _inertial(m, (c, 0.0, 0.0), (0.0, 0.0, 0.0), ix, iz, iz)))
+        parts.append(_link(f'link{i}', _inertial(m, (c, 0.0, 0.0), (0.0, 0.0, 0.0), ix, iz, iz),
+                           _shapes((length, 0.0, 0.0), radius)))
         parent, offset = f'link{i}', length
-    parts += [_joint('tip_joint', 'fixed', parent, 'tip', (offset, 0.0, 0.0)), _link('tip'),
-              '</robot>\n']
+    parts += [_joint('tip_joint', 'fixed', parent, 'tip', (offset, 0.0, 0.0)),
+              _link('tip', shapes=[visuals.tip(1.5 * radius)]), '</robot>\n']
     return ''.join(parts)
 
 
@@ -128,7 +148,7 @@ def paper_arm():
     """URDF text of fjr's paper arm."""
     p = PAPER
     return planar_urdf('fjr_paper_arm', PAPER_NOTE, p['lengths'], p['masses'], p['coms'],
-                       p['izz'], p['ixx'])
+                       p['izz'], p['ixx'], p['radius'])
 
 
 def planar3():
@@ -137,7 +157,7 @@ def planar3():
     izz = tuple(m * length ** 2 / 12.0 for m, length in zip(masses, lengths))
     ixx = tuple(m * r ** 2 / 2.0 for m in masses)
     coms = tuple(length / 2.0 for length in lengths)
-    return planar_urdf('fjr_planar3', PLANAR3_NOTE, lengths, masses, coms, izz, ixx)
+    return planar_urdf('fjr_planar3', PLANAR3_NOTE, lengths, masses, coms, izz, ixx, r)
 
 
 def _rx(alpha, v):
@@ -147,18 +167,23 @@ def _rx(alpha, v):
 
 def puma560():
     """URDF text of the PUMA 560: joint i+1 sits at DH frame i, i.e. (a_i, 0, d_i), Rx(alpha_i)."""
-    parts = [_header('puma560', PUMA_NOTE), _link('base_link')]
+    r = PUMA_RADIUS
+    parts = [_header('puma560', PUMA_NOTE), _link('base_link', shapes=[visuals.base(3.0 * r)])]
     parent, xyz, rpy = 'base_link', (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
     for i, p in enumerate(PUMA560, start=1):
         parts.append(_joint(f'joint{i}', 'revolute', parent, f'link{i}', xyz, rpy))
         m, inertia = (PUMA_LINK1_FILL['m'], PUMA_LINK1_FILL['I']) if i == 1 else (p['m'], p['I'])
         rc = _rx(p['alpha'], p['r'])  # COM in URDF link i's frame (DH frame i-1 turned by q_i)
         com = (p['a'] + rc[0], rc[1], p['d'] + rc[2])
-        parts.append(_link(f'link{i}', _inertial(m, com, (p['alpha'], 0.0, 0.0), *inertia)))
-        parent, xyz, rpy = f'link{i}', (p['a'], 0.0, p['d']), (p['alpha'], 0.0, 0.0)
-    parts += [_joint('flange_joint', 'fixed', parent, 'flange', xyz, rpy), _link('flange'),
-              _joint('tool_joint', 'fixed', 'flange', 'tool0', (0.0, 0.0, PUMA_TOOL)),
-              _link('tool0'), '</robot>\n']
+        nxt = (p['a'], 0.0, p['d'])  # the next joint (or the flange) in link i's frame
+        parts.append(_link(f'link{i}', _inertial(m, com, (p['alpha'], 0.0, 0.0), *inertia),
+                           _shapes(nxt, r)))
+        parent, xyz, rpy = f'link{i}', nxt, (p['alpha'], 0.0, 0.0)
+    tool = (0.0, 0.0, PUMA_TOOL)
+    parts += [_joint('flange_joint', 'fixed', parent, 'flange', xyz, rpy),
+              _link('flange', shapes=[visuals.rod(tool, r / 2.0)]),
+              _joint('tool_joint', 'fixed', 'flange', 'tool0', tool),
+              _link('tool0', shapes=[visuals.tip(r)]), '</robot>\n']
     return ''.join(parts)
 
 

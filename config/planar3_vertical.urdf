@@ -7,7 +7,12 @@
      Written by config/make_urdfs.py.
 -->
 <robot name="fjr_planar3">
+  <material name="fjr_base"><color rgba="0.3 0.3 0.35 1.0"/></material>
+  <material name="fjr_link"><color rgba="0.95 0.55 0.1 1.0"/></material>
+  <material name="fjr_joint"><color rgba="0.2 0.4 0.8 1.0"/></material>
+  <material name="fjr_tip"><color rgba="0.85 0.1 0.1 1.0"/></material>
   <link name="base_link">
+    <visual><origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/><geometry><box size="0.09 0.09 0.09"/></geometry><material name="fjr_base"/></visual>
   </link>
   <joint name="joint1" type="revolute">
     <parent link="base_link"/>
@@ -22,6 +27,8 @@
       <mass value="2.0"/>
       <inertia ixx="0.0009" ixy="0.0" ixz="0.0" iyy="0.041666666666666664" iyz="0.0" izz="0.041666666666666664"/>
     </inertial>
+    <visual><origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/><geometry><cylinder radius="0.045" length="0.18"/></geometry><material name="fjr_joint"/></visual>
+    <visual><origin xyz="0.25 0.0 0.0" rpy="0.0 1.5707963267948966 0.0"/><geometry><cylinder radius="0.03" length="0.5"/></geometry><material name="fjr_link"/></visual>
   </link>
   <joint name="joint2" type="revolute">
     <parent link="link1"/>
@@ -36,6 +43,8 @@
       <mass value="1.5"/>
       <inertia ixx="0.000675" ixy="0.0" ixz="0.0" iyy="0.020000000000000004" iyz="0.0" izz="0.020000000000000004"/>
     </inertial>
+    <visual><origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/><geometry><cylinder radius="0.045" length="0.18"/></geometry><material name="fjr_joint"/></visual>
+    <visual><origin xyz="0.2 0.0 0.0" rpy="0.0 1.5707963267948966 0.0"/><geometry><cylinder radius="0.03" length="0.4"/></geometry><material name="fjr_link"/></visual>
   </link>
   <joint name="joint3" type="revolute">
     <parent link="link2"/>
@@ -50,6 +59,8 @@
       <mass value="1.0"/>
       <inertia ixx="0.00045" ixy="0.0" ixz="0.0" iyy="0.0075" iyz="0.0" izz="0.0075"/>
     </inertial>
+    <visual><origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/><geometry><cylinder radius="0.045" length="0.18"/></geometry><material name="fjr_joint"/></visual>
+    <visual><origin xyz="0.15 0.0 0.0" rpy="0.0 1.5707963267948966 0.0"/><geometry><cylinder radius="0.03" length="0.3"/></geometry><material name="fjr_link"/></visual>
   </link>
   <joint name="tip_joint" type="fixed">
     <parent link="link3"/>
@@ -57,5 +68,6 @@
     <origin xyz="0.3 0.0 0.0" rpy="0.0 0.0 0.0"/>
   </joint>
   <link name="tip">
+    <visual><origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/><geometry><sphere radius="0.045"/></geometry><material name="fjr_tip"/></visual>
   </link>
 </robot>

@@ -63,6 +63,7 @@ from fjr_ros.parameters import (
 from fjr_ros.qos import LATCHED, RELIABLE
 from fjr_ros.stamps import stamp_of
 from fjr_ros.status import ERROR, OK, WARN, status_array
+from fjr_ros.tf_publisher import TfPublisher
 from fjr_sim import protocol
 from fjr_sim import robot as robots
 from fjr_sim.arm import param_layout
@@ -136,6 +137,7 @@ class PlantNode(Node):
         self._path_markers_pub = self.create_publisher(MarkerArray, PATH_MARKERS_TOPIC, LATCHED)
         self._tip_markers_pub = self.create_publisher(MarkerArray, TIP_MARKERS_TOPIC, RELIABLE)
         self._tip_marker = marker(TIP)
+        self._tf = TfPublisher(self)  # /tf: the link poses of the true state, with each /clock
         self._loop = SubscriptionLoop(self)
         self._command_sub = self._loop.subscribe(Float64MultiArray, COMMAND_TOPIC,
                                                  self._on_command, RELIABLE)
@@ -233,6 +235,7 @@ class PlantNode(Node):
         path.points = [Point(x=x, y=y, z=z) for x, y, z in tips.tolist()]
         self._path_markers_pub.publish(MarkerArray(markers=[path]))
         self._tip_marker.header.frame_id = chain.base_link
+        self._tf.use(sections['robot'])
         self._tip = robots.numeric(sections['robot']).tip  # forward kinematics [m] of q [rad]
         # Exact sensing: /joint_states is the true state; a second copy would cost each step.
         self._true_pub_on = not sections['sensing'].exact
@@ -422,6 +425,7 @@ class PlantNode(Node):
         p = m.pose.position
         p.x, p.y, p.z = self._tip(self._plant.state[self._q]).tolist()
         self._tip_markers_pub.publish(MarkerArray(markers=[m]))
+        self._tf.publish(m.header.stamp, self._plant.state[self._q])  # /tf at the same times
 
     def _interfered(self, what):
         """End the running trial at once: another node acted on it (`what` it did)."""

@@ -12,6 +12,7 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
+from fjr_sim import visuals
 from fjr_sim.arm import numeric_arm, parameter_vector, symbolic_arm
 from fjr_sim.params import ConfigError, joint_values
 from fjr_sim.urdf import UrdfError, chain_from_text, load_chain
@@ -24,20 +25,27 @@ def _inertial(mass, com, inertia):
 
 
 def planar_urdf(robot):
-    """URDF text of the planar two-link arm of `robot` (joints about z, links along x)."""
+    """URDF text of the planar two-link arm of `robot` (joints about z, links along x).
+
+    Drawn (fjr_sim.visuals) as rods of 3 % of the mean link length, a sphere at the tip.
+    """
     r = robot
+    radius = 0.03 * (r.l1 + r.l2) / 2.0  # of the drawn rods [m]
     joint = ('<joint name="{name}" type="revolute"><parent link="{parent}"/>'
              '<child link="{child}"/><origin xyz="{x!r} 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>'
              '<limit effort="1e6" velocity="1e6" lower="-1e6" upper="1e6"/></joint>')
     return ''.join((
-        '<?xml version="1.0"?>\n<robot name="fjr_planar_two_link">',
-        '<link name="base_link"/>',
+        '<?xml version="1.0"?>\n<robot name="fjr_planar_two_link">', *visuals.MATERIALS,
+        f'<link name="base_link">{visuals.base(3.0 * radius)}</link>',
         joint.format(name='joint1', parent='base_link', child='link1', x=0.0),
-        f'<link name="link1">{_inertial(r.m1, r.lc1, r.I1)}</link>',
+        f'<link name="link1">{_inertial(r.m1, r.lc1, r.I1)}{visuals.housing(1.5 * radius)}'
+        f'{visuals.rod((r.l1, 0.0, 0.0), radius)}</link>',
         joint.format(name='joint2', parent='link1', child='link2', x=r.l1),
-        f'<link name="link2">{_inertial(r.m2, r.lc2, r.I2)}</link>',
+        f'<link name="link2">{_inertial(r.m2, r.lc2, r.I2)}{visuals.housing(1.5 * radius)}'
+        f'{visuals.rod((r.l2, 0.0, 0.0), radius)}</link>',
         f'<joint name="tip_joint" type="fixed"><parent link="link2"/><child link="tip"/>'
-        f'<origin xyz="{r.l2!r} 0 0" rpy="0 0 0"/></joint><link name="tip"/>',
+        f'<origin xyz="{r.l2!r} 0 0" rpy="0 0 0"/></joint>'
+        f'<link name="tip">{visuals.tip(1.5 * radius)}</link>',
         '</robot>\n'))
 
 

@@ -6,7 +6,7 @@ COMMAND_TOPIC = '/effort_controller/commands'
 CLOCK_TOPIC = '/clock'
 DIAGNOSTICS_TOPIC = '/diagnostics'
 ROBOT_DESCRIPTION_TOPIC = '/robot_description'  # the URDF text (transient local)
-TF_TOPIC = '/tf'  # link poses (recorded in bags; tf2_msgs is not in the wheels)
+TF_TOPIC = '/tf'  # link poses (tf2_msgs/TFMessage, fjr_sim.poses): live and in the bags
 # visualization_msgs/MarkerArray in the base link (fjr_sim.markers). Two topics: a latched one
 # keeps only its last message, which would be a tip marker if both shared a topic.
 PATH_MARKERS_TOPIC = '/fjr/markers/desired_path'  # the desired tip path, per trial, latched

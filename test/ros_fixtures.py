@@ -35,7 +35,7 @@ import pytest
 REPO = Path(__file__).resolve().parent.parent
 PAPER_YAML = REPO / 'config' / 'paper.yaml'
 PACKAGE = 'fjr'
-EXECUTABLES = ('plant', 'controller', 'dlcc')
+EXECUTABLES = ('plant', 'controller', 'dlcc', 'state_publisher')
 DISCOVERY_RANGE = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
 LOCALHOST = 'LOCALHOST'
 DOMAIN_IDS = range(10, 101)
@@ -125,7 +125,7 @@ def with_venv_prefix(env):
 
 
 RESOLVE = """
-import json
+import json, sys
 import ament_index_python, fjr_controller, fjr_dlcc, fjr_sim
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
 from fjr_dlcc.launch_study import executable
@@ -133,7 +133,7 @@ from fjr_sim.params import default_config_path
 print(json.dumps({
     'prefix': get_package_prefix('fjr'),
     'share': get_package_share_directory('fjr'),
-    'executables': {n: str(executable(n)) for n in ('plant', 'controller', 'dlcc')},
+    'executables': {n: str(executable(n)) for n in sys.argv[1:]},
     'modules': {m.__name__: m.__file__ for m in (fjr_sim, fjr_controller, fjr_dlcc)},
     'config': str(default_config_path()),
 }))
@@ -142,8 +142,8 @@ print(json.dumps({
 
 def resolve_in(env, cwd):
     """Package prefix, executables, module files and default config as `env` resolves them."""
-    result = subprocess.run([sys.executable, '-c', RESOLVE], env=env, cwd=cwd,
-                            capture_output=True, text=True, timeout=60)
+    result = subprocess.run([sys.executable, '-c', RESOLVE, *EXECUTABLES], env=env,
+                            cwd=cwd, capture_output=True, text=True, timeout=60)
     assert result.returncode == 0, f'resolving fjr in the workspace failed:\n{result.stderr}'
     return json.loads(result.stdout)
 

@@ -22,7 +22,8 @@ from ros_fixtures import (
 )
 
 ENTRY_POINTS = {'plant': 'fjr_sim.node:main', 'controller': 'fjr_controller.node:main',
-                'dlcc': 'fjr_dlcc.node:main'}
+                'dlcc': 'fjr_dlcc.node:main',
+                'state_publisher': 'fjr_sim.state_publisher_node:main'}
 MODULES = ('fjr_sim', 'fjr_controller', 'fjr_dlcc')
 COLCON_TEST_SELECTION = 'test_params'  # a pure module: `colcon test` of the whole suite nests it
 
