@@ -18,7 +18,7 @@ REPO = Path(__file__).resolve().parent.parent
 PACKAGES = ('fjr_sim', 'fjr_controller', 'fjr_dlcc')
 ROS_MODULES = ('rclpy', 'rosidl_runtime_py', 'sensor_msgs', 'std_msgs', 'rosgraph_msgs',
                'std_srvs', 'builtin_interfaces', 'rcl_interfaces', 'diagnostic_msgs',
-               'geometry_msgs', 'visualization_msgs')
+               'geometry_msgs', 'visualization_msgs', 'tf2_msgs')
 ROS_SIDE = ('node', 'launch')  # parts of the names of the modules that use ROS
 
 # Imports each module in turn and reports which ROS modules appeared after it (its culprits).
