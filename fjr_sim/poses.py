@@ -10,6 +10,7 @@ Pinocchio's frame placements. The recorder (fjr_dlcc.tf) and the live publishers
 """
 
 import functools
+import math
 
 from adam.casadi import KinDynComputations
 import casadi as ca
@@ -42,23 +43,29 @@ def link_poses(chain, qs):
 
 
 def quaternion(R):
-    """Unit quaternion (x, y, z, w) of a rotation matrix (Shepperd's method)."""
-    trace = R[0, 0] + R[1, 1] + R[2, 2]
+    """Unit quaternion (x, y, z, w) of a rotation matrix R[i][j] (Shepperd's method)."""
+    trace = R[0][0] + R[1][1] + R[2][2]
     if trace > 0.0:
-        s = 2.0 * np.sqrt(trace + 1.0)
-        return ((R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s,
+        s = 2.0 * math.sqrt(trace + 1.0)
+        return ((R[2][1] - R[1][2]) / s, (R[0][2] - R[2][0]) / s, (R[1][0] - R[0][1]) / s,
                 0.25 * s)
-    i = int(np.argmax(np.diag(R)))
+    i = max(range(3), key=lambda k: R[k][k])
     j, k = (i + 1) % 3, (i + 2) % 3
-    s = 2.0 * np.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
-    out = [0.0, 0.0, 0.0, (R[k, j] - R[j, k]) / s]
+    s = 2.0 * math.sqrt(1.0 + R[i][i] - R[j][j] - R[k][k])
+    out = [0.0, 0.0, 0.0, (R[k][j] - R[j][k]) / s]
     out[i] = 0.25 * s
-    out[j] = (R[j, i] + R[i, j]) / s
-    out[k] = (R[k, i] + R[i, k]) / s
+    out[j] = (R[j][i] + R[i][j]) / s
+    out[k] = (R[k][i] + R[i][k]) / s
     return tuple(out)
 
 
 def transforms(names, poses):
-    """(child frame, (x, y, z) [m], (qx, qy, qz, qw)) of each pose (frames × 4 × 4) of `names`."""
-    return [(name, tuple(T[:3, 3].tolist()), tuple(float(v) for v in quaternion(T)))
-            for name, T in zip(names, poses)]
+    """(child frame, (x, y, z) [m], (qx, qy, qz, qw)) of each pose (frames × 4 × 4) of `names`.
+
+    In Python floats: each pose's rows as lists, which index faster than numpy's scalars.
+    """
+    out = []
+    for name, T in zip(names, poses):
+        rows = T.tolist()
+        out.append((name, (rows[0][3], rows[1][3], rows[2][3]), quaternion(rows)))
+    return out
