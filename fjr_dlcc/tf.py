@@ -10,9 +10,6 @@ writes the type's definition text into the bag).
 from fjr_dlcc.cdr import encode_tf_message
 from fjr_sim import poses
 from fjr_sim import robot as robots
-from fjr_sim.poses import quaternion
-
-__all__ = ('encode_tf', 'frames', 'link_poses', 'quaternion')
 
 
 def frames(robot):
