@@ -1,7 +1,12 @@
 """TfPublisher: an arm's frame poses at given link angles, published on /tf (tf2_msgs)."""
 
 from geometry_msgs.msg import TransformStamped
-from tf2_msgs.msg import TFMessage
+
+try:
+    from tf2_msgs.msg import TFMessage
+except ImportError as error:  # the ROS wheels have no tf2_msgs: run.sh builds it into the venv
+    raise ImportError(f'{error}: tf2_msgs is built into the venv by run.sh; run `bash run.sh '
+                      'test` once, or `<venv>/bin/python tools/build_tf2_msgs.py`') from error
 
 from fjr_ros.qos import RELIABLE
 from fjr_sim import poses
