@@ -1,4 +1,4 @@
-"""ament_python package `fjr`: `ros2 run fjr plant|controller|dlcc`."""
+"""ament_python package `fjr`: `ros2 run fjr plant|controller|dlcc|state_publisher`."""
 
 from glob import glob
 import xml.etree.ElementTree as ET
@@ -16,7 +16,8 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.urdf')),
+        ('share/' + package_name + '/config',
+         glob('config/*.yaml') + glob('config/*.urdf') + glob('config/*.json')),
         ('share/' + package_name + '/launch', glob('launch/*.py')),
     ],
     install_requires=['setuptools'],
@@ -32,6 +33,7 @@ setup(
             'controller = fjr_controller.node:main',
             'dlcc = fjr_dlcc.node:main',
             'dlcc_hardware = fjr_dlcc.node_hardware:main',
+            'state_publisher = fjr_sim.state_publisher_node:main',
         ],
     },
 )
