@@ -426,7 +426,7 @@ class PlantNode(Node):
                 self.get_logger().error(f'the arm stopped: {detail}')
 
     def _publish_free(self, sample):
-        """One state of the free arm: /joint_states stamped with its clock, the tip marker."""
+        """One state of the free arm on /joint_states (its clock); the tip and /tf as due."""
         s = sample.state
         stamp = stamp_of(self._wall0 + sample.stamp_ns - self._steady0)
         springs = [k * (th - q) for k, q, th in zip(self._K, s[self._q], s[self._th])]
@@ -434,12 +434,8 @@ class PlantNode(Node):
         self._state_pub.publish(self._filled(self._message, stamp, sample.measured, effort))
         if self._true_pub_on:
             self._true_pub.publish(self._filled(self._true_message, stamp, s, effort))
-        if self._plant.steps % self._clock_steps == 0:
-            m = self._tip_marker
-            m.header.stamp = stamp
-            p = m.pose.position
-            p.x, p.y, p.z = self._tip(s[self._q]).tolist()
-            self._tip_markers_pub.publish(MarkerArray(markers=[m]))
+        if (sample.stamp_ns - self._steady0) // self._period_ns % self._clock_steps == 0:
+            self._publish_tip(stamp, s)
 
     def _step(self, tau):
         """One control period under the commanded torques, the next state out, runaway check."""
@@ -491,14 +487,15 @@ class PlantNode(Node):
         self._clock_pub.publish(ClockMsg(clock=stamp_of(self._plant.steps * self._period_ns)))
         self._clock_published_at = self._plant.steps
 
-    def _publish_tip(self):
-        """The true tip's marker, at the time of the last state."""
+    def _publish_tip(self, stamp=None, x=None):
+        """The true tip's marker and /tf of state x at `stamp` (default: the last state's)."""
         m = self._tip_marker
-        m.header.stamp = stamp_of(self._plant.steps * self._period_ns)
+        m.header.stamp = stamp or stamp_of(self._plant.steps * self._period_ns)
+        q = (self._plant.state if x is None else x)[self._q]
         p = m.pose.position
-        p.x, p.y, p.z = self._tip(self._plant.state[self._q]).tolist()
+        p.x, p.y, p.z = self._tip(q).tolist()
         self._tip_markers_pub.publish(MarkerArray(markers=[m]))
-        self._tf.publish(m.header.stamp, self._plant.state[self._q])  # /tf at the same times
+        self._tf.publish(m.header.stamp, q)  # /tf at the same times
 
     def _interfered(self, what):
         """End the running trial at once: another node acted on it (`what` it did)."""
