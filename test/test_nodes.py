@@ -171,42 +171,43 @@ def test_a_trial_that_starts_past_the_runaway_limits_ends_at_once(ros_nodes, ros
     assert states_of(states) == rows(sim_states)
 
 
-def test_free_running_mode_steps_on_a_wall_clock_timer(ros_nodes, ros_probe, pytestconfig):
-    """Mode free_running (set via /plant/set_parameters, then reset and start): states flow.
+def test_mode_free_runs_an_emulated_arm_on_the_wall_clock(ros_nodes, ros_probe, pytestconfig):
+    """Mode free: at rest at rest_pose, states on the period grid, commands held, then none.
 
-    clock_steps 3: /clock at every third step and at the step where ~/stop ended the trial.
+    The last command is held for command_timeout, then zero torque; no /clock.
+
+    Reference: the rest state written out (the paper arm has no gravity: the springs are
+    unloaded and the holding torque is 0); the applied torque is the rotor effort of each state.
     """
-    ros_nodes.start('plant', 'clock_steps:=3')
-    ros_nodes.start('controller')
+    ros_nodes.start('plant', 'mode:=free', 'rest_pose:=[0.2, 1.2]', 'command_timeout:=0.2',
+                    'use_sim_time:=false')
     probe = ros_probe
     _, states = probe.collect('/joint_states', JointState)
     _, clock = probe.collect('/clock', Clock)
-    _, commands = probe.collect(COMMAND_TOPIC, Float64MultiArray)
-    _, diagnostics = probe.collect('/diagnostics', DiagnosticArray)
-    wait_for_plant_and_controller(probe)
-    (result,) = probe.set_parameters('plant', {'mode': 'free_running'})
-    assert result.successful, result.reason
-    assert probe.trigger('/controller/reset')[0]
-    assert probe.trigger('/plant/reset')[0]
-    ok, message = probe.start_plant()
-    assert ok, message
-    run = run_id_of(message)
-    probe.spin_for(1.0)
-    ok, stopped = probe.trigger('/plant/stop')
-    assert ok and stopped == 'stopped'
-    assert probe.spin_until(lambda: plant_end(diagnostics, run) is not None)
-    status, values = plant_end(diagnostics, run)
-    assert status.level == DiagnosticStatus.WARN and status.message == 'stopped by ~/stop'
-    steps = int(values['steps'])
+    publisher = probe.publisher(COMMAND_TOPIC, Float64MultiArray)
+    assert probe.spin_until(lambda: len(states) >= 300, 60), f'{len(states)} states'
     period = 1_000_000
-    clocks = clock_stamps(steps, 3, period)
-    assert probe.spin_until(lambda: len(states) >= steps + 1 and len(clock) >= len(clocks))
-    assert steps >= 20, f'only {steps} steps in 1 s of free running'
-    assert [stamp_ns(m.header.stamp) for m in states] == [k * period for k in range(steps + 1)]
-    assert [stamp_ns(c.clock) for c in clock] == clocks
-    assert len(commands) > 0 and all(len(c.data) == 2 for c in commands)
-    assert all(list(m.name) == list(JOINT_NAMES) for m in states)
-    report(pytestconfig, f'\nfree running: {steps} steps in about 1 s of wall time')
+    stamps = [stamp_ns(m.header.stamp) for m in states]
+    assert set(np.diff(stamps).tolist()) == {period}
+    assert all(tuple(m.position) == (0.2, 1.2, 0.2, 1.2) and not any(m.velocity)
+               for m in states), 'the arm at rest moved'
+    assert probe.spin_until(lambda: publisher.get_subscription_count() >= 1, 30)
+    seen = len(states)
+    publisher.publish(Float64MultiArray(data=[0.05, 0.0]))
+    assert probe.spin_until(lambda: any(m.effort[2] == 0.05 for m in states[seen:]), 10)
+    pushed = next(k for k in range(seen, len(states)) if states[k].effort[2] == 0.05)
+    assert probe.spin_until(lambda: len(states) > pushed and states[-1].effort[2] == 0.0
+                            and states[-1].velocity[2] > 0.0, 10), 'no zero torque after 0.2 s'
+    stopped = next(k for k in range(pushed, len(states)) if states[k].effort[2] == 0.0)
+    held = (stamps_of(states)[stopped] - stamps_of(states)[pushed]) / 1e9
+    assert 0.2 <= held <= 0.2 + 2e-3, held
+    assert clock == []
+    report(pytestconfig, f'\nmode free: the command held {held:.3f} s, then zero torque')
+
+
+def stamps_of(messages):
+    """Integer-nanosecond stamps of messages with a header."""
+    return [stamp_ns(m.header.stamp) for m in messages]
 
 
 # -- refusals ------------------------------------------------------------------------------------
