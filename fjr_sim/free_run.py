@@ -9,8 +9,10 @@ and its driver publishes a stamped state every period. FreeRun is that, around f
   states, as a driver that stalled and caught up does) and returns them to publish, each
   stamped with its due time (the driver's clock);
 * the command: the last one received is held (zero-order hold); before the first one, the
-  torque that holds the arm at rest where it started (its brakes, in effect); after
-  `timeout_ns` without a command, zero torque (the hardware interface's command timeout);
+  torque that holds the arm at rest where it started (its brakes, in effect); zero torque once
+  a state has gone out `timeout_ns` ago and no command came since (the hardware interface's
+  command timeout: states the emulator could not publish in time, a burst, are nobody's to
+  answer, so they do not count against the controller);
 * the payload is what is mounted: the plant's truth, unknown to the controller.
 """
 
@@ -35,15 +37,17 @@ class FreeRun:
         self.plant, self.period_ns, self.start_ns = plant, period_ns, start_ns
         self.timeout_ns = timeout_ns
         self._command = tuple(hold)  # until the first command comes
-        self._commanded_ns = None  # when the last command came
+        self._waiting_since = None  # when the first state after the last command went out
         self.timed_out = False  # the torque is zero since the command timeout
         self.dropped = 0  # periods not integrated because a timer was too late
         self._began = False  # the state at start was published
+        self._began_commands = False  # a command came: from then on the timeout applies
 
-    def command(self, tau, now_ns):
-        """A command `tau` [N·m] arrived at `now_ns`: held from the next period on."""
+    def command(self, tau):
+        """A command `tau` [N·m] arrived: held from the next period on."""
         self._command = tuple(tau)
-        self._commanded_ns = now_ns
+        self._began_commands = True
+        self._waiting_since = None
         self.timed_out = False
 
     def advance(self, now_ns):
@@ -57,13 +61,13 @@ class FreeRun:
             self.dropped += due - MAX_BURST
             self.start_ns += (due - MAX_BURST) * self.period_ns
             due = MAX_BURST
+        if self._waiting_since is not None and now_ns - self._waiting_since > self.timeout_ns:
+            self.timed_out = True
         for _ in range(max(due, 0)):
-            stamp = self.start_ns + (self.plant.steps + 1) * self.period_ns
-            if (self._commanded_ns is not None
-                    and stamp - self._commanded_ns > self.timeout_ns):
-                self.timed_out = True
             applied = self.plant.step(self._torque())
             out.append(self._sample(applied))
+        if out and self._waiting_since is None and self._began_commands:
+            self._waiting_since = now_ns  # these go out now
         return out
 
     def _torque(self):

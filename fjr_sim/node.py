@@ -366,7 +366,7 @@ class PlantNode(Node):
                 f'[tau1 … tau{n}] N·m', throttle_duration_sec=1.0)
             return
         if self._free is not None:
-            self._free.command(tuple(data), time.monotonic_ns())
+            self._free.command(tuple(data))
             return
         if not self._running:
             return

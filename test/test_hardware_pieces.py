@@ -160,7 +160,8 @@ def test_the_emulated_arm_is_the_plant_stepped_with_the_commands_held(paper_conf
     """FreeRun: every due period one Plant step with the last command; stamps on the grid.
 
     Reference: a Plant stepped by hand with the same commands, bit for bit; before the first
-    command the holding torque, after the timeout zero torque.
+    command the holding torque; zero torque once states went out unanswered for the timeout
+    (counted from when they went out, not from their stamps: a burst is nobody's to answer).
     """
     c = paper_config
     x0 = (0.2, 1.2, 0.2, 1.2, 0.0, 0.0, 0.0, 0.0)
@@ -176,15 +177,19 @@ def test_the_emulated_arm_is_the_plant_stepped_with_the_commands_held(paper_conf
     for _ in range(3):
         reference.step((0.01, -0.01))
     assert samples[-1].state == reference.state
-    run.command((0.1, 0.2), 1_000 + 3 * period + 20)
-    samples = run.advance(1_000 + 6 * period)
+    run.command((0.1, 0.2))
+    samples = run.advance(1_000 + 6 * period)  # three states out at 6 periods, unanswered
     for _ in range(3):
         reference.step((0.1, 0.2))
     assert samples[-1].state == reference.state and samples[-1].applied == (0.1, 0.2)
-    run.advance(1_000 + 20 * period)  # no command for more than 5 periods: zero torque
+    run.advance(1_000 + 10 * period)  # 4 periods after they went out: still held
+    for _ in range(4):
+        reference.step((0.1, 0.2))
+    assert not run.timed_out and run.plant.state == reference.state
+    run.advance(1_000 + 20 * period)  # 14 periods after: timed out, zero torque from now
     assert run.timed_out
-    for k in range(7, 21):
-        reference.step((0.1, 0.2) if k * period - 3 * period - 20 <= 5 * period else (0.0, 0.0))
+    for _ in range(10):
+        reference.step((0.0, 0.0))
     assert run.plant.state == reference.state
 
 
