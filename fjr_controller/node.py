@@ -11,7 +11,8 @@ state after `~/reset` (fjr_controller.follower). Parameter changes take effect a
 
 On a real arm (`hardware:=true`, wall clock): each command is clamped to the motor band at the
 measured rotor speed; the law's own torque goes out on /fjr/controller/commanded
-(sensor_msgs/JointState: the answered state's stamp, the joints, effort = the law's torque);
+(sensor_msgs/JointState: the answered state's stamp, frame_id = the tag, the joints, effort =
+the law's torque);
 every state's latency (stamp → command out) and the gaps between states are measured
 (fjr_controller.timing) and published every TIMING_S, and for the run a reset ends, as a
 `timing` status.
@@ -167,6 +168,7 @@ class ControllerNode(Node):
         dim = self._command.layout.dim[0]
         dim.size = dim.stride = n
         dim.label = f'{self._instance}.{self._generation}'
+        self._commanded.header.frame_id = dim.label  # which reset's law torques these are
         self._n = n
         self._indices = JointOrders(self._joints, self._rotors)  # bounded: ORDERS_KEPT orders
         self._reported.clear()
