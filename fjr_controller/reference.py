@@ -1,7 +1,9 @@
 """The joint reference at every control sample, as the arrays the trial engine consumes.
 
 R holds, per sample, the jet r = [q_d, q̇_d, q̈_d, q⃛_d, q⁗_d] (5n values); `tips` the desired
-tip point (3) the accuracy constraint measures against.
+tip point (3) the accuracy constraint measures against; `rotations` the desired orientation of
+the tip frame (3 × 3), the forward kinematics of q_d, which the orientation error is measured
+against.
 """
 
 import functools
@@ -10,14 +12,29 @@ import numpy as np
 
 from fjr_sim import robot as robots
 from fjr_sim.clock import sample_blocks, sample_count, sample_time
-from fjr_sim.path import CartesianPath, JointPath
+from fjr_sim.ik import arm_pose
+from fjr_sim.params import ConfigError
+from fjr_sim.path import CartesianPath, JointPath, TaskPath
 
 
 def desired_path(spec, robot):
-    """The path object of a PathSpec for `robot` (cartesian needs a planar two-joint arm)."""
-    if spec.type == 'cartesian':
-        return CartesianPath(spec, robots.planar_lengths(robot))
-    return JointPath(spec, robots.robot_chain(robot).joints)
+    """The path object of a PathSpec for `robot`.
+
+    A cartesian path of the polynomials x and y alone (no seed_q) on a planar two-joint arm
+    keeps the analytic inverse (CartesianPath, the paper's); every other cartesian path is a
+    TaskPath (numerical inverse kinematics).
+    """
+    chain = robots.robot_chain(robot)
+    if spec.type == 'joint':
+        return JointPath(spec, chain.joints)
+    if spec.analytic_planar:
+        try:
+            lengths = robots.planar_lengths(robot)
+        except ConfigError as error:
+            raise ConfigError(f'{error}, or give path.seed_q (numerical inverse kinematics: '
+                              f"{chain.n} joint angles near the path's start)") from error
+        return CartesianPath(spec, lengths)
+    return TaskPath(spec, chain)
 
 
 class CachedReference:
@@ -30,14 +47,19 @@ class CachedReference:
         count = sample_count(self.duration, period_ns, path.spec.max_samples) + 1
         self.times = sample_time(np.arange(count, dtype=float), period_ns)  # [s]
         n = robots.joint_count(robot)
+        pose = arm_pose(robots.robot_chain(robot))
         self.R = np.empty((5 * n, count))
         self.tips = np.zeros((count, 3))  # [m]
+        self.rotations = np.empty((count, 3, 3))
         for start, t in sample_blocks(self.duration, period_ns, path.spec.max_samples):
             block = slice(start, start + len(t))
             jets = path.jets(t)
             self.R[:, block] = jets.reshape(5 * n, len(t))
+            positions, self.rotations[block] = pose.frames(jets[0].T)
             if isinstance(path, CartesianPath):
                 self.tips[block, :2] = np.column_stack(path.tip(t)[:2])
+            elif isinstance(path, TaskPath):
+                self.tips[block] = path.desired_tips(t, positions)
             else:
                 self.tips[block] = robots.numeric(robot).tips(jets[0].T)
         self._hold = np.concatenate([self.R[:n, -1], np.zeros(4 * n)])
@@ -45,19 +67,24 @@ class CachedReference:
     def column(self, t):
         """The 5n jet at time t [s]: a sample's; past the end, the final pose at rest.
 
-        Between samples (a controller clocked off the grid) the path is evaluated at t.
+        Between samples (a controller clocked off the grid) the path is evaluated at t, its
+        numerical inverse kinematics (if any) started from the sample before.
         """
         k = round(t * 1e9 / self.period_ns)
         if 0 <= k < len(self.times) and self.times[k] == t:
             return self.R[:, k]
         if t > self.duration:
             return self._hold
-        return np.concatenate(self.path.reference(t))
+        before = max(0, min(int(np.searchsorted(self.times, t, side='right')) - 1,
+                            len(self.times) - 1))
+        return np.concatenate(self.path.reference(t, (self.times[before], self.R[:, before])))
 
 
 @functools.lru_cache(maxsize=8)
 def path_reference(path_spec, robot, period_ns):
-    """Validated desired path and its reference cached at the control samples."""
-    path = desired_path(path_spec, robot)
-    path.validate(period_ns)
-    return CachedReference(path, robot, period_ns)
+    """The desired path and its reference cached at the control samples.
+
+    Building it checks every sample (each block's `jets` refuses the path at its first bad
+    sample): PathError before any trial.
+    """
+    return CachedReference(desired_path(path_spec, robot), robot, period_ns)

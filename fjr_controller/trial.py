@@ -27,6 +27,7 @@ from fjr_sim import files
 from fjr_sim import robot as robots
 from fjr_sim.clock import sample_count, sample_time
 from fjr_sim.compiled import BufferedCall
+from fjr_sim.ik import arm_pose, orientation_error
 from fjr_sim.params import ConfigError, load_config
 from fjr_sim.path import PathError
 from fjr_sim.plant import Plant, divergence_reason, first_runaway, runaway_reason
@@ -234,6 +235,7 @@ class Trial:
     tip: np.ndarray  # (k, 3) [m]
     tip_d: np.ndarray  # (k, 3) desired [m]
     tip_error: np.ndarray  # (k,) distance tip to desired point [m]
+    orientation_error: np.ndarray  # (k,) angle of the tip frame from its desired rotation [rad]
     joint_utilization: np.ndarray  # (k, n) commanded torque / band limit on its side [-]
     reason: str  # '' or why the trial diverged
     complete: bool  # every sample of the path was reached
@@ -263,7 +265,8 @@ def evaluate_samples(setup, states, commands, reason='', measured=None):
     """The Trial of recorded true states (k × 4n) and commands (k × n) of a trial of `setup`.
 
     `measured` (k × 4n) is what the controller saw; None: the true states (exact sensing). The
-    verdict uses the true states: the true tip for accuracy, the true rotor speeds for the band.
+    verdict uses the true states: the true tip for accuracy, the true rotor speeds for the band;
+    the orientation error is the true tip frame's rotation from the reference's (reported only).
     """
     config = setup.config
     n = setup.chain.n
@@ -285,9 +288,11 @@ def evaluate_samples(setup, states, commands, reason='', measured=None):
         tip = robots.numeric(config.robot).tips(state[:, :n])
         tip_d = reference.tips[:k].copy()
         tip_error = np.linalg.norm(tip - tip_d, axis=1)
+        rotations = arm_pose(setup.chain).frames(state[:, :n])[1]
+        orientation = orientation_error(rotations, reference.rotations[:k])
     return Trial(config.controller.method, setup.payload, setup.model_payload, setup.gains, t,
-                 state, seen, tau_cmd, tau, tip, tip_d, tip_error, joint_utilization, reason,
-                 complete=(k == setup.steps + 1 and not reason))
+                 state, seen, tau_cmd, tau, tip, tip_d, tip_error, orientation,
+                 joint_utilization, reason, complete=(k == setup.steps + 1 and not reason))
 
 
 def run_trial(config, payload):

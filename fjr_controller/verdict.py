@@ -2,9 +2,10 @@
 
 actuator: at every control sample each joint's commanded torque lies in its motor's torque–speed
 band (utilization ≤ 1); accuracy: the tip is within R_p of the desired point. A trial that
-diverged fails whatever its recorded samples show. `summary` is the one description of a trial
-and its verdict: the trial command prints it, the study's summary.json lists it, and the
-supervisor writes it into each recording.
+diverged fails whatever its recorded samples show. The orientation error (the angle of the tip
+frame's rotation from its desired one) is reported beside them, not a constraint. `summary` is
+the one description of a trial and its verdict: the trial command prints it, the study's
+summary.json lists it, and the supervisor writes its verdict into each recording.
 """
 
 from dataclasses import dataclass
@@ -76,6 +77,13 @@ def accuracy_constraint(trial, r_p):
     return ConstraintResult('accuracy', worst <= r_p, worst, float(r_p), float(trial.t[k]), 0)
 
 
+def orientation_extreme(trial):
+    """(largest orientation error [rad], its time [s]); non-finite values count as inf."""
+    e = _nan_to_inf(trial.orientation_error)
+    k = int(np.argmax(e))
+    return float(e[k]), float(trial.t[k])
+
+
 def evaluate(trial, r_p):
     """Verdict of a trial against the actuator band and the allowed deviation R_p [m]."""
     return Verdict(actuator_constraint(trial), accuracy_constraint(trial, r_p),
@@ -91,7 +99,9 @@ def summary(trial, verdict):
     """The trial (method, payload, gains, samples) and its verdict (VERDICT_FIELDS), plain values.
 
     A non-finite worst value (a diverged trial) stays inf; JSON writers turn it into null.
+    Beside the verdict: the largest orientation error and its time.
     """
+    orientation, orientation_time = orientation_extreme(trial)
     return {
         'method': trial.method, 'payload_kg': trial.payload,
         'model_payload_kg': trial.model_payload, 'gains': list(trial.gains),
@@ -100,4 +110,5 @@ def summary(trial, verdict):
         'utilization_time_s': verdict.actuator.time_s,
         'max_tip_error_m': verdict.accuracy.worst, 'tip_error_time_s': verdict.accuracy.time_s,
         'diverged': verdict.diverged, 'reason': verdict.reason,
+        'max_orientation_error_rad': orientation, 'orientation_error_time_s': orientation_time,
     }

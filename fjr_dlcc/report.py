@@ -3,8 +3,10 @@
 `write_report(summary, results, out)` writes out/report.md and beside it, per method:
 
     <method>_path.png         desired vs actual tip path at the DLCC and at the first failure
-                              (paper Figs. 4 and 6; deviation magnified by a stated factor) and
-                              the tip error against time with R_p
+                              (paper Figs. 4 and 6; deviation magnified by a stated factor): in
+                              the x–y plane for a tip that stays in one, else its x–y, x–z and
+                              y–z projections; the tip error against time with R_p, and the
+                              orientation error (reported, not a constraint)
     <method>_torque.png       commanded torques against the motor band u⁺/u⁻ at the recorded
                               rotor speeds, at no load, at the DLCC and at the first failure
                               (paper Fig. 5, eq. 9)
@@ -39,7 +41,7 @@ from fjr_dlcc.report_format import (
 )
 from fjr_dlcc.robust_report import robust_section
 from fjr_sim import files
-from fjr_sim.params import UNCERTAIN
+from fjr_sim.params import ANGLES, COORDINATES, UNCERTAIN
 
 PASS_COLOR, FAIL_COLOR = 'tab:green', 'tab:red'
 DLCC_COLOR, FAILURE_COLOR = 'tab:blue', 'tab:red'
@@ -136,66 +138,137 @@ def _factor_text(factor):
     return f'{head}10{str(exponent).translate(_SUPERSCRIPT)}'
 
 
-def plot_path(result, r_p, path):
-    """Paper Figs. 4/6: desired and actual tip path, and the tip error against time.
+PLANE_TOLERANCE = 1e-9  # tips whose z varies less than this [m] move in the x–y plane
+PROJECTIONS = ((0, 1), (0, 2), (1, 2))  # x–y, x–z, y–z
+AXIS_NAMES = 'xyz'
 
-    The deviation from the desired point is drawn magnified; returns the factor used.
+
+def _angle_unit(value):
+    """(factor, unit) to show angles of the order of `value` [rad] with readable numbers."""
+    if not np.isfinite(value) or value >= 0.1:
+        return 1.0, 'rad'
+    if value >= 1e-4:
+        return 1e3, 'mrad'
+    if value >= 1e-7:
+        return 1e6, 'µrad'
+    return 1e9, 'nrad'
+
+
+def _in_plane(shown):
+    """The z [m] of the desired and actual tips if it is one value throughout, else None."""
+    zs = np.concatenate([np.concatenate([rec.trial.tip_d[:, 2], rec.trial.tip[:, 2]])
+                         for _, rec, _, _ in shown])
+    zs = zs[np.isfinite(zs)]
+    if zs.size and np.ptp(zs) <= PLANE_TOLERANCE:
+        return float(zs[0])
+    return None
+
+
+def _projection(ax, shown, gain, axes, t_end, legend):
+    """The desired tip path and the magnified actual ones on the plane of `axes` (i, j)."""
+    i, j = axes
+    tip_d = shown[0][1].trial.tip_d[:, axes]
+    ax.plot(tip_d[:, 0], tip_d[:, 1], color='black', lw=3.0, alpha=0.3, label='desired')
+    for kind, rec, color, ls in shown:
+        tr = rec.trial
+        magnified = (tr.tip_d + gain * (tr.tip - tr.tip_d))[:, axes]
+        ax.plot(magnified[:, 0], magnified[:, 1], color=color, lw=1.1, ls=ls,
+                label=_trial_label(kind, rec))
+    ax.plot(*tip_d[0], 'o', color='black', ms=4)
+    ax.annotate('t = 0', tip_d[0], textcoords='offset points', xytext=(-8, 8), fontsize=8,
+                ha='right')
+    ax.plot(*tip_d[-1], 's', color='black', ms=4)
+    ax.annotate(f't = {t_end:g} s', tip_d[-1], textcoords='offset points', xytext=(6, 6),
+                fontsize=8)
+    ax.set_aspect('equal', adjustable='datalim')
+    ax.set_xlabel(f'{AXIS_NAMES[i]} [m]')
+    ax.set_ylabel(f'{AXIS_NAMES[j]} [m]')
+    if legend:
+        ax.legend(fontsize=8, loc='lower left')
+    ax.grid(alpha=0.3)
+
+
+def _error_panel(ax, shown, values, worst, unit_of, title):
+    """Each shown trial's error against time (▼ its largest), in the unit `unit_of(worst)`."""
+    factor, unit = unit_of(worst)
+    for kind, rec, color, ls in shown:
+        tr = rec.trial
+        v = getattr(tr, values)
+        ax.plot(tr.t, v * factor, color=color, lw=1.1, ls=ls, label=_trial_label(kind, rec))
+        finite = np.where(np.isfinite(v), v, -np.inf)
+        if finite.size and np.isfinite(np.max(finite)):
+            k = int(np.argmax(finite))
+            ax.plot(tr.t[k], v[k] * factor, 'v', color=color, ms=6)
+    ax.set_xlabel('t [s]')
+    ax.set_ylim(bottom=0.0)
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3)
+    return factor, unit
+
+
+def plot_path(result, r_p, path):
+    """Paper Figs. 4/6: desired and actual tip path, and the tip and orientation errors.
+
+    A tip that stays in one x–y plane is drawn in it (the plane's z in the title); one that
+    leaves it, in its three projections x–y, x–z and y–z. The deviation from the desired point
+    is drawn magnified; returns the factor used.
     """
     s = result.search
     shown = [(kind, rec, color, ls) for kind, rec, color, ls in (
         ('DLCC', s.passing, DLCC_COLOR, '-'), ('first failure', s.failing, FAILURE_COLOR, '--'))
         if rec is not None]
-    fig, (ax_path, ax_err) = plt.subplots(1, 2, figsize=(12.0, 4.8),
-                                          gridspec_kw={'width_ratios': [1.0, 1.25]})
-    tip_d = shown[0][1].trial.tip_d[:, :2]  # the x–y plane (a projection for spatial arms)
+    tip_d = shown[0][1].trial.tip_d
     scale = float(np.linalg.norm(np.ptp(tip_d, axis=0))) or 1.0
     worst = max(_finite_max(rec.trial.tip_error) for _, rec, _, _ in shown)
+    turned = max(_finite_max(rec.trial.orientation_error) for _, rec, _, _ in shown)
     gain = _magnification(worst, scale)
-    ax_path.plot(tip_d[:, 0], tip_d[:, 1], color='black', lw=3.0, alpha=0.3, label='desired')
-    for kind, rec, color, ls in shown:
-        tr = rec.trial
-        magnified = (tr.tip_d + gain * (tr.tip - tr.tip_d))[:, :2]
-        ax_path.plot(magnified[:, 0], magnified[:, 1], color=color, lw=1.1, ls=ls,
-                     label=_trial_label(kind, rec))
-    ax_path.plot(*tip_d[0], 'o', color='black', ms=4)
-    ax_path.annotate('t = 0', tip_d[0], textcoords='offset points', xytext=(-8, 8), fontsize=8,
-                     ha='right')
-    ax_path.plot(*tip_d[-1], 's', color='black', ms=4)
-    ax_path.annotate(f't = {result.records[0].trial.t[-1]:g} s', tip_d[-1],
-                     textcoords='offset points', xytext=(6, 6), fontsize=8)
-    ax_path.set_aspect('equal', adjustable='datalim')
-    ax_path.set_xlabel('x [m]')
-    ax_path.set_ylabel('y [m]')
+    z = _in_plane(shown)
+    t_end = result.records[0].trial.t[-1]
+    if z is not None:
+        fig = plt.figure(figsize=(12.0, 5.6))
+        grid = fig.add_gridspec(2, 2, width_ratios=(1.0, 1.25), hspace=0.45)
+        projections = [(fig.add_subplot(grid[:, 0]), PROJECTIONS[0])]
+        ax_err, ax_rot = fig.add_subplot(grid[0, 1]), fig.add_subplot(grid[1, 1])
+        where = f'in the x–y plane (z = {z:.6g} m throughout)'
+    else:
+        fig = plt.figure(figsize=(14.0, 9.0))
+        grid = fig.add_gridspec(2, 6, height_ratios=(1.1, 1.0), hspace=0.35, wspace=0.6)
+        projections = [(fig.add_subplot(grid[0, 2 * i:2 * i + 2]), axes)
+                       for i, axes in enumerate(PROJECTIONS)]
+        ax_err, ax_rot = fig.add_subplot(grid[1, :3]), fig.add_subplot(grid[1, 3:])
+        where = 'in space: its projections on x–y, x–z and y–z'
+    for i, (ax, axes) in enumerate(projections):
+        _projection(ax, shown, gain, axes, t_end, legend=(i == 0))
+        if len(projections) > 1:
+            ax.set_title(f'{AXIS_NAMES[axes[0]]}–{AXIS_NAMES[axes[1]]} projection',
+                         fontsize=10)
     what = ('true scale' if gain == 1.0 else
             f'drawn at desired + {_factor_text(gain)}·(actual − desired)')
-    ax_path.set_title(f'tip path, {what}', fontsize=10)
-    ax_path.legend(fontsize=8, loc='lower left')
-    ax_path.grid(alpha=0.3)
+    if len(projections) == 1:
+        projections[0][0].set_title(f'tip path {where},\n{what}', fontsize=10)
 
     on_scale = worst >= 0.1 * r_p
-    unit_factor, unit = _length_unit(r_p if on_scale else worst)
-    for kind, rec, color, ls in shown:
-        tr = rec.trial
-        ax_err.plot(tr.t, tr.tip_error * unit_factor, color=color, lw=1.1, ls=ls,
-                    label=_trial_label(kind, rec))
-        acc = rec.verdict.accuracy
-        if np.isfinite(acc.worst):
-            ax_err.plot(acc.time_s, acc.worst * unit_factor, 'v', color=color, ms=6)
+    factor, unit = _error_panel(ax_err, shown, 'tip_error', r_p if on_scale else worst,
+                                _length_unit, 'distance of the tip from the desired point '
+                                '(▼ largest)')
     if on_scale:
-        ax_err.axhline(r_p * unit_factor, color='black', ls=':', lw=1.2,
+        ax_err.axhline(r_p * factor, color='black', ls=':', lw=1.2,
                        label=f'R_p = {r_p * 1e3:g} mm')
     else:
         ax_err.text(0.02, 0.96, f'R_p = {r_p * 1e3:g} mm is off scale '
                     f'({r_p / worst:.2g}× the largest error shown)' if worst > 0 else
                     f'R_p = {r_p * 1e3:g} mm', transform=ax_err.transAxes, fontsize=8, va='top')
-    ax_err.set_xlabel('t [s]')
     ax_err.set_ylabel(f'tip error [{unit}]')
-    ax_err.set_ylim(bottom=0.0)
-    ax_err.set_title('distance of the tip from the desired point (▼ largest)', fontsize=10)
     ax_err.legend(fontsize=8, loc='lower right')
-    ax_err.grid(alpha=0.3)
-    fig.suptitle(f'{result.method}: desired and actual tip path', fontsize=12)
-    fig.subplots_adjust(left=0.06, right=0.99, bottom=0.11, top=0.87, wspace=0.15)
+    _, unit = _error_panel(ax_rot, shown, 'orientation_error', turned, _angle_unit,
+                           'angle of the tip frame from its desired orientation (reported, not '
+                           'a constraint)')
+    ax_rot.set_ylabel(f'orientation error [{unit}]')
+    title = f'{result.method}: desired and actual tip path {where}'
+    if len(projections) > 1:
+        title += f'; {what}'
+    fig.suptitle(title, fontsize=12)
+    fig.subplots_adjust(left=0.06, right=0.99, bottom=0.08, top=0.88, wspace=0.18)
     save(fig, path)
     return gain
 
@@ -484,8 +557,24 @@ def _path_text(p):
         return ('- path: ' + ', '.join(f'{joint}(t) = {_polynomial(c, "rad")}'
                                        for joint, c in p['q'].items())
                 + f", T = {p['duration']:g} s")
-    return (f"- path: x_d(t) = {_polynomial(p['x'])}, y_d(t) = {_polynomial(p['y'])}, "
-            f"T = {p['duration']:g} s, elbow {p['elbow']}")
+    points = p.get('waypoints') or {}
+    given = [c for c in COORDINATES if (points.get(c) if points else p.get(c))]
+    if points:
+        shown = [f"t = [{', '.join(f'{v:g}' for v in points['t'])}] s"] + [
+            f"{c} = [{', '.join(f'{v:g}' for v in points[c])}] "
+            f"{'rad' if c in ANGLES else 'm'}" for c in given]
+        text = ('- path: waypoints of the tip frame (a spline of degree 9, at rest at both '
+                'ends): ' + '; '.join(shown))
+    else:
+        text = '- path: ' + ', '.join(
+            f"{c}_d(t) = {_polynomial(p[c], 'rad' if c in ANGLES else 'm')}" for c in given)
+    text += f", T = {p['duration']:g} s"
+    if p.get('seed_q'):
+        text += (', numerical inverse kinematics from seed_q = ['
+                 + ', '.join(f'{v:g}' for v in p['seed_q']) + '] rad')
+    else:
+        text += f", elbow {p['elbow']}"
+    return text
 
 
 def _sensing_text(s):
@@ -526,7 +615,8 @@ def _config_section(summary):
 
 def _trials_table(entry):
     headers = ['#', 'payload [kg]', 'purpose', 'verdict', 'max utilization', 'joint',
-               'util. at t [s]', 'max tip error [mm]', 'error at t [s]']
+               'util. at t [s]', 'max tip error [mm]', 'error at t [s]',
+               'max orientation error [mrad]']
     rows = []
     for tr in entry['search']['trials']:
         verdict = 'pass' if tr['passed'] else f"FAIL {tr['binding']}"
@@ -537,8 +627,10 @@ def _trials_table(entry):
                      else '∞', str(tr['utilization_joint']), f"{tr['utilization_time_s']:.3f}",
                      number(None if tr['max_tip_error_m'] is None
                              else tr['max_tip_error_m'] * 1e3, '.4g'),
-                     f"{tr['tip_error_time_s']:.3f}"])
-    return table(headers, rows, 'rrllrrrrr')
+                     f"{tr['tip_error_time_s']:.3f}",
+                     number(None if tr['max_orientation_error_rad'] is None
+                            else tr['max_orientation_error_rad'] * 1e3, '.4g')])
+    return table(headers, rows, 'rrllrrrrrr')
 
 
 def write_report(summary, results, out):
@@ -598,7 +690,10 @@ def write_report(summary, results, out):
                 if rec is not None)
             scale = ('true scale' if gain == 1.0 else
                      f'deviation from the desired point drawn ×{_factor_text(gain)}')
-            lines += [f'Tip path {at}, {scale} (paper Figs. 4 and 6):', '',
+            lines += [f'Tip path {at}, {scale} (paper Figs. 4 and 6), in the x–y plane if the '
+                      'tip stays in one, else in its three projections; beside it the tip error '
+                      'and the orientation error (the angle of the tip frame from its desired '
+                      'orientation, reported, not a constraint):', '',
                       image(f'{method} tip path', f'{method}_path.png'), '',
                       'Commanded torques against the motor band u⁻…u⁺ (eq. 9) at the recorded '
                       'rotor speeds, at no load, at the DLCC and at the first failure '

@@ -9,7 +9,7 @@ assembles them with the controller's (fjr_controller.spec) and the study's (fjr_
 one Config; the fields' schema is fjr_sim.schema.
 """
 
-from dataclasses import MISSING, asdict, dataclass, field, fields
+from dataclasses import MISSING, asdict, dataclass, field, fields, replace
 from pathlib import Path
 
 import yaml
@@ -200,28 +200,58 @@ class Motor:
 
 ELBOWS = ('positive', 'negative')
 PATH_TYPES = ('cartesian', 'joint')
+# A cartesian path's coordinates of tip_frame in the base frame: its origin [m] and its
+# fixed-axis angles [rad], R = Rz(yaw)·Ry(pitch)·Rx(roll) (URDF's rpy).
+COORDINATES = ('x', 'y', 'z', 'roll', 'pitch', 'yaw')
+ANGLES = ('roll', 'pitch', 'yaw')
+
+
+def _coordinate(name, unit):
+    return numbers(f'cartesian: {name}(t), coefficients in ascending powers of t; given: '
+                   f'constrained [{unit}, {unit}/s, …]', ())
 
 
 @dataclass(frozen=True)
 class PathSpec:
-    """Desired path: tip polynomials x(t), y(t) (cartesian) or joint polynomials (joint).
+    """Desired path: the tip frame's pose (cartesian) or joint polynomials (joint).
 
-    Coefficients are in ascending powers of t. A cartesian path is for the planar two-joint
-    arm, whose tip position determines its joint angles (elbow sign given).
+    cartesian: the coordinates given among x, y, z (tip_frame's origin in the base frame [m])
+    and roll, pitch, yaw (its fixed-axis angles [rad], COORDINATES) are the ones constrained,
+    each a polynomial in ascending powers of t, or all of them as timed `waypoints`. A planar
+    two-joint arm following the polynomials x and y alone takes its joints from the analytic
+    inverse (branch: `elbow`); any other arm or task, from numerical inverse kinematics started
+    at `seed_q` (fjr_sim.ik; an arm with more joints than coordinates takes the joint angles
+    nearest to seed_q). joint: one polynomial per joint, `q`.
     """
 
     duration: float = number('path duration T, t in [0, T] [s]', **POSITIVE)
-    type: str = choice('cartesian: tip x(t), y(t) of a planar 2-joint arm; joint: q_i(t)',
-                       'cartesian', PATH_TYPES)
-    x: tuple = numbers('cartesian: x_d(t) coefficients, ascending powers of t [m, m/s, …]', ())
-    y: tuple = numbers('cartesian: y_d(t) coefficients, ascending powers of t [m, m/s, …]', ())
+    type: str = choice("cartesian: the tip frame's pose (x, y, z, roll, pitch, yaw: those "
+                       'given); joint: q_i(t)', 'cartesian', PATH_TYPES)
+    x: tuple = _coordinate('x_d', 'm')
+    y: tuple = _coordinate('y_d', 'm')
+    z: tuple = _coordinate('z_d', 'm')
+    roll: tuple = _coordinate('roll_d (about the base x axis, applied first)', 'rad')
+    pitch: tuple = _coordinate('pitch_d (about the base y axis)', 'rad')
+    yaw: tuple = _coordinate('yaw_d (about the base z axis, applied last)', 'rad')
+    waypoints: tuple = field(default=(), metadata={
+        'doc': 'cartesian, instead of polynomials: t, the waypoint times [s] increasing from 0 '
+               'to path.duration, and the values of each constrained coordinate there [m, '
+               'rad]; interpolated by a spline of degree 9 at rest at both ends',
+        'kind': 'joint_polynomials',
+        'mapping': f'names ({", ".join(("t", *COORDINATES))}) to lists of numbers'})
+    seed_q: tuple = numbers('cartesian: joint angles near the start, in chain order, that '
+                            'choose the inverse-kinematics branch; needed unless x and y alone '
+                            'on a planar two-joint arm [rad]', ())
     q: tuple = field(default=(), metadata={
         'doc': 'joint: per URDF joint name, q_d(t) coefficients, ascending powers of t '
                '[rad, rad/s, …]', 'kind': 'joint_polynomials'})
-    elbow: str = choice('cartesian: sign of the elbow angle q2 along the path', 'positive',
-                        ELBOWS)
-    singularity_margin: float = number('cartesian: smallest |sin q2| allowed along the path '
-                                       '[-]', 0.05, 0.0, 1.0, hi_open=True)
+    elbow: str = choice('cartesian, x and y alone on a planar two-joint arm: sign of the elbow '
+                        'angle q2 along the path', 'positive', ELBOWS)
+    singularity_margin: float = number(
+        'cartesian: the path is refused where |sin q2| (analytic planar two-joint path), or '
+        'the smallest singular value of the constrained Jacobian with its position rows over '
+        "the arm's reach, or |cos pitch| (roll or yaw constrained) is not above this [-]",
+        0.05, 0.0, 1.0, hi_open=True)
     max_samples: int = number('most control samples in a trial, path.duration × '
                               'controller.rate_hz; a longer path is refused before any work '
                               '(raise it for a longer trial: ~0.6 kB of memory per sample) [-]',
@@ -229,18 +259,65 @@ class PathSpec:
 
     def __post_init__(self):
         validate_fields(self, 'path')
-        if self.type == 'cartesian':
-            for axis in ('x', 'y'):
-                if not getattr(self, axis):
-                    raise ConfigError(f'path.{axis} is needed for path.type = cartesian')
-            if self.q:
-                raise ConfigError('path.q is for path.type = joint (this path is cartesian)')
-        else:
+        polynomials = tuple(c for c in COORDINATES if getattr(self, c))
+        if self.type == 'joint':
+            given = [*polynomials, *(['waypoints'] if self.waypoints else []),
+                     *(['seed_q'] if self.seed_q else [])]
+            if given:
+                raise ConfigError(f'path.{given[0]} is for path.type = cartesian (this path is '
+                                  'joint)')
             if not self.q:
                 raise ConfigError('path.q is needed for path.type = joint: per joint name, '
                                   'its polynomial coefficients')
-            if self.x or self.y:
-                raise ConfigError('path.x and path.y are for path.type = cartesian')
+            return
+        if self.q:
+            raise ConfigError('path.q is for path.type = joint (this path is cartesian)')
+        if self.waypoints:
+            if polynomials:
+                raise ConfigError(f'path.{polynomials[0]} and path.waypoints are both given: '
+                                  'a cartesian path is polynomials or waypoints')
+            check_waypoints(dict(self.waypoints), self.duration)
+        elif not polynomials:
+            raise ConfigError('path.type = cartesian needs the coordinates it constrains: any '
+                              'of the polynomials path.x, path.y, path.z, path.roll, '
+                              'path.pitch, path.yaw, or path.waypoints')
+        if not self.seed_q and not self.analytic_planar:
+            given = ', '.join(f'path.{c}' for c in self.coordinates)
+            raise ConfigError(
+                f'path.seed_q is needed for a cartesian path of {given}'
+                f'{" (waypoints)" if self.waypoints else ""}: joint angles near its start, '
+                'which choose the inverse-kinematics branch (only polynomials path.x and '
+                'path.y alone, on a planar two-joint arm, take path.elbow instead)')
+
+    @property
+    def coordinates(self):
+        """The constrained coordinates of a cartesian path, in COORDINATES order."""
+        given = dict(self.waypoints) if self.waypoints else {
+            c: getattr(self, c) for c in COORDINATES if getattr(self, c)}
+        return tuple(c for c in COORDINATES if c in given)
+
+    @property
+    def analytic_planar(self):
+        """Polynomials x and y alone, no seed_q: the analytic inverse of a planar two-joint arm."""
+        return (self.type == 'cartesian' and not self.waypoints and not self.seed_q
+                and self.coordinates == ('x', 'y'))
+
+    def time_scaled(self, duration):
+        """The same geometry run in `duration` [s]: every coordinate at t·T0/T."""
+        scale = self.duration / duration
+
+        def scaled(coefficients):
+            return tuple(c * scale ** i for i, c in enumerate(coefficients))
+
+        waypoints = tuple((k, tuple(t / scale for t in v) if k == 't' else v)
+                          for k, v in self.waypoints)
+        times = dict(waypoints).get('t')
+        if times:  # the last waypoint is the end of the path, exactly
+            waypoints = tuple((k, (*v[:-1], float(duration)) if k == 't' else v)
+                              for k, v in waypoints)
+        return replace(self, duration=float(duration), waypoints=waypoints,
+                       q=tuple((joint, scaled(c)) for joint, c in self.q),
+                       **{c: scaled(getattr(self, c)) for c in COORDINATES})
 
     def joint_coefficients(self, joints):
         """path.q's coefficients in the order of `joints`; ConfigError if they do not match."""
@@ -250,6 +327,35 @@ class PathSpec:
                 f'path.q names {", ".join(sorted(given))}; the arm\'s joints are '
                 f'{", ".join(joints)} (give one polynomial per joint)')
         return tuple(given[j] for j in joints)
+
+
+def check_waypoints(points, duration):
+    """Refuse path.waypoints that are not timed tool poses from 0 to `duration` [s]."""
+    if 't' not in points:
+        raise ConfigError('path.waypoints needs t: the waypoint times [s], increasing from 0 '
+                          'to path.duration')
+    unknown = [k for k in points if k != 't' and k not in COORDINATES]
+    if unknown:
+        raise ConfigError(f'path.waypoints.{unknown[0]} is not a coordinate; known: t, '
+                          f'{", ".join(COORDINATES)}')
+    times = points['t']
+    given = [c for c in COORDINATES if c in points]
+    if not given:
+        raise ConfigError('path.waypoints gives no coordinate: add the values of those it '
+                          f'constrains ({", ".join(COORDINATES)}) at its times t')
+    if len(times) < 2:
+        raise ConfigError('path.waypoints.t needs at least 2 times (the start and the end)')
+    for c in given:
+        if len(points[c]) != len(times):
+            raise ConfigError(f'path.waypoints.{c} has {len(points[c])} values for the '
+                              f'{len(times)} times of path.waypoints.t')
+    for i in range(1, len(times)):
+        if not times[i] > times[i - 1]:
+            raise ConfigError(f'path.waypoints.t is not increasing: t[{i}] = {times[i]:g} s '
+                              f'comes after t[{i - 1}] = {times[i - 1]:g} s')
+    if times[0] != 0.0 or times[-1] != duration:
+        raise ConfigError(f'path.waypoints.t runs from {times[0]:g} s to {times[-1]:g} s; it '
+                          f'must run from 0 to path.duration = {duration:g} s')
 
 
 @dataclass(frozen=True)
@@ -294,6 +400,7 @@ class Config:
             return value
         data = asdict(self)
         data['path']['q'] = {joint: list(c) for joint, c in self.path.q}
+        data['path']['waypoints'] = {k: list(v) for k, v in self.path.waypoints}
         return plain(data)
 
 

@@ -90,7 +90,8 @@ def validate_fields(obj, section):
                 check_range(name, value, *meta['range'])
                 object.__setattr__(obj, f.name, float(value))
         elif kind == 'joint_polynomials':
-            object.__setattr__(obj, f.name, joint_polynomials(name, value))
+            object.__setattr__(obj, f.name, joint_polynomials(
+                name, value, meta.get('mapping', 'joint names to coefficient lists')))
         elif kind in ('float', 'int'):
             if kind == 'int' and (isinstance(value, bool) or not isinstance(value, int)):
                 raise ConfigError(f'{name} must be an integer, got {value!r}')
@@ -147,12 +148,15 @@ def joint_values(name, value, n):
     return (float(value),) * n
 
 
-def joint_polynomials(name, value):
-    """path.q as a tuple of (joint name, coefficients) pairs (hashable, in the given order)."""
+def joint_polynomials(name, value, mapping='joint names to coefficient lists'):
+    """A mapping of names to number lists (path.q, path.waypoints) as (name, numbers) pairs.
+
+    Hashable, in the given order; `mapping` says in errors what it must map.
+    """
     if isinstance(value, tuple) and all(isinstance(v, tuple) and len(v) == 2 for v in value):
         value = dict(value)
     if not isinstance(value, dict):
-        raise ConfigError(f'{name} must map joint names to coefficient lists, got {value!r}')
+        raise ConfigError(f'{name} must map {mapping}, got {value!r}')
     out = []
     for joint, coefficients in value.items():
         if not isinstance(coefficients, (list, tuple)) or not coefficients:

@@ -35,7 +35,8 @@ def make_trial(payload, tau_cmd, rotor_speeds=((0.0, 0.0),) * 3, tip_error=(0.0,
                  t=np.array(T[:n]), state=state, measured=state, tau_cmd=tau_cmd,
                  tau=tau_cmd.copy(),
                  tip=tip_d.copy(), tip_d=tip_d, tip_error=np.array(tip_error, dtype=float),
-                 joint_utilization=np.zeros((n, 2)), reason=reason, complete=complete)
+                 orientation_error=np.zeros(n), joint_utilization=np.zeros((n, 2)),
+                 reason=reason, complete=complete)
 
 
 # No-load trial n: max|τ_n| = (0.3, 0.2) per joint; max Δ_n = 0.002 m.

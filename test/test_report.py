@@ -174,7 +174,8 @@ def truncated(trial, reason='diverged at t = 2.5 s: a test divergence'):
     utilization[-1] = np.nan
     return replace(trial, t=trial.t[:n], state=trial.state[:n], tau_cmd=tau_cmd,
                    tau=trial.tau[:n], tip=trial.tip[:n], tip_d=trial.tip_d[:n],
-                   tip_error=trial.tip_error[:n], joint_utilization=utilization, reason=reason,
+                   tip_error=trial.tip_error[:n], orientation_error=trial.orientation_error[:n],
+                   joint_utilization=utilization, reason=reason,
                    complete=False)
 
 
