@@ -27,7 +27,7 @@ from fjr_sim import files
 from fjr_sim import robot as robots
 from fjr_sim.clock import sample_count, sample_time
 from fjr_sim.compiled import BufferedCall
-from fjr_sim.ik import arm_pose, orientation_error
+from fjr_sim.ik import arm_pose
 from fjr_sim.params import ConfigError, load_config
 from fjr_sim.path import PathError
 from fjr_sim.plant import Plant, divergence_reason, first_runaway, runaway_reason
@@ -288,8 +288,8 @@ def evaluate_samples(setup, states, commands, reason='', measured=None):
         tip = robots.numeric(config.robot).tips(state[:, :n])
         tip_d = reference.tips[:k].copy()
         tip_error = np.linalg.norm(tip - tip_d, axis=1)
-        rotations = arm_pose(setup.chain).frames(state[:, :n])[1]
-        orientation = orientation_error(rotations, reference.rotations[:k])
+        orientation = arm_pose(setup.chain).orientation_errors(state[:, :n],
+                                                               reference.rotations[:k])
     return Trial(config.controller.method, setup.payload, setup.model_payload, setup.gains, t,
                  state, seen, tau_cmd, tau, tip, tip_d, tip_error, orientation,
                  joint_utilization, reason, complete=(k == setup.steps + 1 and not reason))

@@ -51,15 +51,7 @@ def with_pole(config, pole):
 
 def with_duration(config, duration):
     """`config` with the path run in `duration` [s]: same geometry, time scaled by T0/T."""
-    path = config.path
-    scale = path.duration / duration
-
-    def scaled(coefficients):
-        return tuple(c * scale ** i for i, c in enumerate(coefficients))
-
-    return replace(config, path=replace(
-        path, x=scaled(path.x), y=scaled(path.y),
-        q=tuple((joint, scaled(c)) for joint, c in path.q), duration=float(duration)))
+    return replace(config, path=config.path.time_scaled(duration))
 
 
 def study_many(configs, executor=None, show_progress=True, outs=None, desc='DLCC study'):

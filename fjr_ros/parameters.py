@@ -96,7 +96,7 @@ def accept_integers_for_doubles(node):
 
 JOINT_POLYNOMIALS = 'joint_polynomials'
 PLANAR_ONLY = ('l1', 'l2', 'm1', 'm2', 'lc1', 'lc2', 'I1', 'I2', 'm_ee')
-CARTESIAN_ONLY = ('x', 'y')
+CARTESIAN_ONLY = ('x', 'y')  # the packaged defaults' cartesian polynomials
 
 
 def _kind(f):
@@ -125,9 +125,10 @@ def section_defaults(node, section, defaults):
         values.update({k: None for k in PLANAR_ONLY})
     if section == 'path':
         kind = _override(node, 'path.type')
-        if kind == 'joint':
+        waypoints = any(k.startswith('path.waypoints.') for k in node._parameter_overrides)
+        if kind == 'joint' or waypoints:
             values.update({k: () for k in CARTESIAN_ONLY})
-        elif kind == 'cartesian':
+        if kind == 'cartesian':
             values['q'] = ()
     return values
 
@@ -163,7 +164,7 @@ def declare_config_parameters(node, sections, defaults):
                     joint = full[len(name) + 1:]
                     d = ParameterDescriptor(
                         name=full, type=ParameterType.PARAMETER_DOUBLE_ARRAY,
-                        description=f'{field_description(f)} (joint {joint})')
+                        description=f'{field_description(f)} ({joint})')
                     declare(node, full, list(given.get(joint, ()))
                             or Parameter.Type.DOUBLE_ARRAY, d)
                 continue
@@ -283,7 +284,7 @@ def section_parameters(config, sections):
         for name in SECTIONS[section].__dataclass_fields__:
             value = getattr(values, name)
             full = f'{section}.{name}'
-            if section == 'path' and name == 'q':
+            if _kind(SECTIONS[section].__dataclass_fields__[name]) == JOINT_POLYNOMIALS:
                 out += [Parameter(f'{full}.{joint}', Parameter.Type.DOUBLE_ARRAY, list(c))
                         for joint, c in value]
             elif value is None:

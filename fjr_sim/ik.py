@@ -53,9 +53,10 @@ from fjr_sim.compiled import BufferedCall, compiled
 from fjr_sim.params import ANGLES, COORDINATES
 
 ORDER = 4  # link_fl needs q⁗_d
-CHUNK = 1000  # samples per compiled call
+CHUNK = 250  # samples per compiled call (a path's last, partial call computes the rest padded)
 BASE = 10  # mapaccum's unrolling base, as the trial engine's
 NEWTON_STEPS = 1  # per sample, from the extrapolation of the three samples before
+MAX_WEIGHT = 20.0  # largest extrapolation weight used (equal steps: 3) [-]
 POLISH_STEPS = 8  # more Newton steps for a sample whose residual is above TOLERANCE
 TOLERANCE = 1e-12  # largest residual of a solved sample [m, rad] (per metre of reach)
 START_STEPS = 200  # damped least-squares and Newton steps from q_s to the path's start
@@ -101,9 +102,17 @@ class ArmPose:
         self.reach = _reach(ca.Function('origins', [q], [ca.horzcat(*origins)])(np.zeros(n)))
         frame = ca.Function('frame', [q], [ca.densify(ca.vertcat(T[:3, 3],
                                                                  ca.reshape(R.T, 9, 1)))])
-        Q = ca.MX.sym('Q', n, CHUNK)
+        desired = ca.SX.sym('desired', 3, 3)  # R_d, row by row
+        M = desired.T @ R
+        skew = ca.vertcat(M[2, 1] - M[1, 2], M[0, 2] - M[2, 0], M[1, 0] - M[0, 1])
+        angle = ca.Function('angle', [q, ca.reshape(desired.T, 9, 1)], [ca.atan2(
+            0.5 * ca.norm_2(skew), 0.5 * (ca.trace(M) - 1.0))], {'cse': True})
+        Q, D = ca.MX.sym('Q', n, CHUNK), ca.MX.sym('D', 9, CHUNK)
+        tag = _tag(chain)
         self._frames = BufferedCall(compiled(ca.Function(
-            f'fjr_tip_frames_n{n}_{_tag(chain)}', [Q], [frame.map(CHUNK)(Q)])))
+            f'fjr_tip_frames_n{n}_{tag}', [Q], [frame.map(CHUNK)(Q)])))
+        self._angles = BufferedCall(compiled(ca.Function(
+            f'fjr_tip_angles_n{n}_{tag}', [Q, D], [angle.map(CHUNK)(Q, D)])))
         self._pose = ca.Function('pose', [q], [self.c, ca.jacobian(self.c, q)])
 
     def pose(self, q):
@@ -120,6 +129,22 @@ class ArmPose:
             out[start:start + len(block)] = self._frames(_padded(block.T))[0].T[:len(block)]
         return out[:, :3], out[:, 3:].reshape(-1, 3, 3)
 
+    def orientation_errors(self, qs, desired):
+        """The angle [rad] of the tip frame's rotation at qs (k × n) from `desired` (k × 3 × 3).
+
+        θ = atan2(|vee(M − Mᵀ)|/2, (tr M − 1)/2) with M = R_dᵀ·R: accurate for small angles too.
+        """
+        qs = np.asarray(qs, dtype=float).reshape(-1, self.n)
+        flat = np.asarray(desired, dtype=float).reshape(-1, 9)
+        out = np.empty(len(qs))
+        for start in range(0, len(qs), CHUNK):
+            block = slice(start, start + CHUNK)
+            count = len(qs[block])
+            angles = self._angles(_padded(qs[block].T), _padded(flat[block].T))[0]
+            out[block] = angles.reshape(-1)[:count]
+        return out
+
+    @functools.cached_property
     def immovable(self):
         """The coordinates (COORDINATES names) the arm cannot move at all.
 
@@ -162,17 +187,6 @@ def _padded(block):
 def arm_pose(chain):
     """The ArmPose of a chain (fjr_sim.urdf.Chain), built once per process."""
     return ArmPose(chain)
-
-
-def orientation_error(rotations, desired):
-    """The angle [rad] of the rotation between each R (k × 3 × 3) and its desired R_d.
-
-    θ = atan2(|vee(M − Mᵀ)|/2, (tr M − 1)/2) with M = R_dᵀ·R: accurate for small angles too.
-    """
-    M = np.einsum('kji,kjl->kil', desired, rotations)
-    skew = np.stack([M[:, 2, 1] - M[:, 1, 2], M[:, 0, 2] - M[:, 2, 0], M[:, 1, 0] - M[:, 0, 1]])
-    return np.arctan2(0.5 * np.linalg.norm(skew, axis=0),
-                      0.5 * (np.trace(M, axis1=1, axis2=2) - 1.0))
 
 
 class Solution(NamedTuple):
@@ -428,11 +442,19 @@ class TaskSolver:
 
 
 def _extrapolation_weights(grid):
-    """(3 × k) Lagrange weights of grid[j+2], grid[j+1], grid[j] extrapolated to grid[j+3]."""
+    """(3 × k) weights of the samples at grid[j+2], grid[j+1], grid[j] predicting grid[j+3].
+
+    Quadratic (Lagrange) extrapolation: (3, −3, 1) for equal steps. Where a step is much
+    longer than the span before it (a weight above MAX_WEIGHT) it would amplify the samples'
+    rounding, and the prediction is the last sample instead, (1, 0, 0).
+    """
     t, t1, t2, t3 = grid[3:], grid[2:-1], grid[1:-2], grid[:-3]
-    return np.array([(t - t2) * (t - t3) / ((t1 - t2) * (t1 - t3)),
-                     (t - t1) * (t - t3) / ((t2 - t1) * (t2 - t3)),
-                     (t - t1) * (t - t2) / ((t3 - t1) * (t3 - t2))])
+    w = np.array([(t - t2) * (t - t3) / ((t1 - t2) * (t1 - t3)),
+                  (t - t1) * (t - t3) / ((t2 - t1) * (t2 - t3)),
+                  (t - t1) * (t - t2) / ((t3 - t1) * (t3 - t2))])
+    wild = ~(np.max(np.abs(w), axis=0) <= MAX_WEIGHT)
+    w[:, wild] = np.array([[1.0], [0.0], [0.0]])
+    return w
 
 
 @functools.lru_cache(maxsize=16)

@@ -209,7 +209,7 @@ class TaskPath(_SampledPath):
                               f'joints ({", ".join(chain.joints)}): give one angle per joint')
         self.seed = np.array(spec.seed_q)
         given = spec.coordinates
-        cannot = self.pose.immovable()
+        cannot = self.pose.immovable
         self.fixed = tuple(c for c in given if c in cannot)
         self.free = tuple(c for c in given if c not in cannot)
         values = self.pose.pose(self.seed)[0]
@@ -240,10 +240,9 @@ class TaskPath(_SampledPath):
         x = self.targets.jets(t)
         self._check_targets(t, x)
         anchor = self._anchor(t[0], near)
-        gap = np.arange(anchor[0] + MAX_GAP_S, t[0], MAX_GAP_S)  # continuation samples
-        times = np.concatenate([gap, t])
-        X = np.concatenate([self.targets.jets(gap), x], axis=2) if gap.size else x
-        jets = self._solved(times, X[:, self._columns], anchor)[:, :, gap.size:]
+        times, kept = _continued(anchor[0], t)
+        X = x if len(times) == len(t) else self.targets.jets(times)
+        jets = self._solved(times, X[:, self._columns], anchor)[:, :, kept]
         self._last = (float(t[-1]), jets[:, :, -1].copy())
         return jets
 
@@ -345,6 +344,25 @@ class TaskPath(_SampledPath):
         """'(x = 0.5 m, yaw = 0.1 rad)' of the given coordinates' values."""
         return '(' + ', '.join(f'{c} = {v:.6g} {_unit(c)}'
                                for c, v in zip(self.targets.coordinates, values)) + ')'
+
+
+def _continued(t_a, t):
+    """(times, where t is in them): t with samples every MAX_GAP_S across its longer steps.
+
+    The inverse kinematics warm-starts each sample from the ones before; from the anchor at
+    t_a [s] to t[0] and between samples of t further apart it steps at most MAX_GAP_S.
+    """
+    grid = np.concatenate([[t_a], t])
+    wide = np.flatnonzero(np.diff(grid) > MAX_GAP_S)
+    if not wide.size:
+        return t, slice(None)
+    pieces, start = [], 0
+    for i in wide:  # the step from grid[i] to grid[i + 1] = t[i], in equal steps
+        steps = int(np.ceil((grid[i + 1] - grid[i]) / MAX_GAP_S))
+        pieces += [t[start:i], np.linspace(grid[i], grid[i + 1], steps + 1)[1:-1]]
+        start = i
+    times = np.concatenate([*pieces, t[start:]])
+    return times, np.searchsorted(times, t)
 
 
 def _angles(q):

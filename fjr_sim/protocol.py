@@ -51,7 +51,8 @@ def text(value):
 def settings_digest(sections):
     """sha256 (hex) of configuration sections {name: dataclass}, independent of their order.
 
-    path.q is taken as a mapping (joint order does not matter); floats are exact (JSON repr).
+    path.q and path.waypoints are taken as mappings (their order does not matter); floats are
+    exact (JSON repr).
     The plant and the controller report it for what they applied; the supervisor computes it
     for what it asked for.
     """
@@ -60,5 +61,6 @@ def settings_digest(sections):
         values = asdict(section)
         if name == 'path':
             values['q'] = {joint: list(c) for joint, c in section.q}
+            values['waypoints'] = {k: list(v) for k, v in section.waypoints}
         plain[name] = values
     return hashlib.sha256(json.dumps(plain, sort_keys=True).encode()).hexdigest()

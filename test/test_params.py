@@ -52,7 +52,12 @@ INVALID = {
     },
     'motor': {'tau_stall': [0.0, -0.424, (0.424, 0.0)], 'w_noload': [0.0, -1.0, (1.0, -1.0)]},
     'path': {
+        # Without x (or y) the paper's path is one of y (x) alone: it needs seed_q.
         'x': [(), (NAN,), (1.0, INF), ('a',), (None,)], 'y': [(), (NAN,), ('1.05',)],
+        'z': [(NAN,), ('a',)], 'roll': [(INF,), ('a',)], 'pitch': [(NAN,)], 'yaw': [(None,)],
+        # seed_q not finite; waypoints together with the polynomials x, y, or not a mapping.
+        'seed_q': [(NAN, 0.0), ('a',)],
+        'waypoints': [{'t': (0.0, 5.0), 'z': (0.0, 0.0)}, {'t': (NAN,)}, ('a',)],
         'duration': [0.0, -5.0], 'elbow': ['up', 'Positive', ''],
         'type': ['polar', 'Joint', ''],
         # q is for joint paths (this one is cartesian), and must map names to numbers.
@@ -225,10 +230,24 @@ def test_missing_planar_key_without_urdf_is_refused_naming_it(tmp_path, params, 
 
 
 @pytest.mark.parametrize('axis', ['x', 'y'])
-def test_cartesian_path_needs_x_and_y(tmp_path, params, axis):
-    """path.type = cartesian (the default) without path.x or path.y is refused naming it."""
+def test_cartesian_path_without_x_or_y_needs_a_seed(tmp_path, params, axis):
+    """path.type = cartesian (the default) without path.x or path.y constrains the other alone.
+
+    Only x and y alone take the planar arm's analytic inverse (path.elbow): a path of one of
+    them needs path.seed_q, refused naming it and the coordinate given.
+    """
     del params['path'][axis]
-    with pytest.raises(ConfigError, match=rf'path\.{axis} is needed'):
+    other = 'y' if axis == 'x' else 'x'
+    with pytest.raises(ConfigError, match=rf'path\.seed_q is needed for a cartesian path of '
+                                          rf'path\.{other}:'):
+        load_config(_write(tmp_path, params))
+
+
+def test_a_cartesian_path_needs_a_coordinate(tmp_path, params):
+    """Neither polynomials nor waypoints: refused, naming what a cartesian path may give."""
+    del params['path']['x'], params['path']['y']
+    with pytest.raises(ConfigError, match=r'path\.type = cartesian needs the coordinates it '
+                                          r'constrains: any of the polynomials path\.x, '):
         load_config(_write(tmp_path, params))
 
 

@@ -34,3 +34,11 @@ def dh_dynamics(table, q, g0=(0.0, 0.0, -9.81)):
         M += row['m'] * Jv.T @ Jv + Jw.T @ inertia @ Jw
         g -= row['m'] * Jv.T @ np.asarray(g0)
     return M, g, frames[-1][:3, 3]
+
+
+def dh_pose(table, q):
+    """The last DH frame (4 × 4, in the base frame) of the arm at q [rad]."""
+    T = np.eye(4)
+    for qi, row in zip(q, table):
+        T = T @ _dh(qi, row['d'], row['a'], row['alpha'])
+    return T
