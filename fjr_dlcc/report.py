@@ -211,7 +211,7 @@ def plot_path(result, r_p, path):
 
     A tip that stays in one x–y plane is drawn in it (the plane's z in the title); one that
     leaves it, in its three projections x–y, x–z and y–z. The deviation from the desired point
-    is drawn magnified; returns the factor used.
+    is drawn magnified. Returns the factor used and the view, as text.
     """
     s = result.search
     shown = [(kind, rec, color, ls) for kind, rec, color, ls in (
@@ -236,7 +236,8 @@ def plot_path(result, r_p, path):
         projections = [(fig.add_subplot(grid[0, 2 * i:2 * i + 2]), axes)
                        for i, axes in enumerate(PROJECTIONS)]
         ax_err, ax_rot = fig.add_subplot(grid[1, :3]), fig.add_subplot(grid[1, 3:])
-        where = 'in space: its projections on x–y, x–z and y–z'
+        where = ('in space, in its x–y, x–z and y–z projections (z from '
+                 f'{np.min(tip_d[:, 2]):.4g} to {np.max(tip_d[:, 2]):.4g} m)')
     for i, (ax, axes) in enumerate(projections):
         _projection(ax, shown, gain, axes, t_end, legend=(i == 0))
         if len(projections) > 1:
@@ -270,7 +271,7 @@ def plot_path(result, r_p, path):
     fig.suptitle(title, fontsize=12)
     fig.subplots_adjust(left=0.06, right=0.99, bottom=0.08, top=0.88, wspace=0.18)
     save(fig, path)
-    return gain
+    return gain, where
 
 
 def _band(motor, speed):
@@ -681,7 +682,7 @@ def write_report(summary, results, out):
         if s.passing is None and s.failing is None:
             lines += ['No trial was run.', '']
         else:
-            gain = plot_path(result, r_p, out / f'{method}_path.png')
+            gain, view = plot_path(result, r_p, out / f'{method}_path.png')
             no_load = result.record_at(0.0)
             plot_torque(result, cfg['motor'], no_load, out / f'{method}_torque.png')
             plot_constraints(result, entry, r_p, out / f'{method}_constraints.png')
@@ -690,10 +691,9 @@ def write_report(summary, results, out):
                 if rec is not None)
             scale = ('true scale' if gain == 1.0 else
                      f'deviation from the desired point drawn ×{_factor_text(gain)}')
-            lines += [f'Tip path {at}, {scale} (paper Figs. 4 and 6), in the x–y plane if the '
-                      'tip stays in one, else in its three projections; beside it the tip error '
-                      'and the orientation error (the angle of the tip frame from its desired '
-                      'orientation, reported, not a constraint):', '',
+            lines += [f'Tip path {at} {view}, {scale} (paper Figs. 4 and 6); beside it the tip '
+                      'error and the orientation error (the angle of the tip frame from its '
+                      'desired orientation, reported, not a constraint):', '',
                       image(f'{method} tip path', f'{method}_path.png'), '',
                       'Commanded torques against the motor band u⁻…u⁺ (eq. 9) at the recorded '
                       'rotor speeds, at no load, at the DLCC and at the first failure '

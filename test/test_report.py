@@ -12,12 +12,14 @@ import json
 import re
 import struct
 
+from conftest import REPO
 import numpy as np
 import pytest
 
 from fjr_controller.trial import run_trial
 from fjr_dlcc import study
 from fjr_dlcc.tradeoff_report import write_sweep_report
+from fjr_sim.params import load_config
 
 PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
 PAPER = {'link_fl': '1.73', 'rotor_fl': '1.70', 'joint_fl': '1.57', 'feedforward': '0.67'}
@@ -259,3 +261,37 @@ def test_sweep_report(tmp_path):
         assert f'poles_{key}/report.md' in rows[key]['report']
     errors = {r['pole [1/s]']: r for r in table_after(md, '## At the DLCC')}
     assert errors['-10']['link_fl'] == '1.200 / 0.9991'
+
+
+def test_the_tip_path_says_its_view_and_the_trials_their_orientation_error(small_study):
+    """The paper arm's tip path is drawn in the x–y plane at z = 0, and says so.
+
+    Each trial's row has its largest orientation error from summary.json (to half a unit of
+    the 4th significant digit).
+    """
+    summary, _, report = small_study
+    for method, c in summary['controllers'].items():
+        rows = table_after(report, f'## `{method}`')
+        for row, trial in zip(rows, c['search']['trials'], strict=True):
+            want = trial['max_orientation_error_rad'] * 1e3
+            got = number(row['max orientation error [mrad]'])
+            assert abs(got - want) <= 5e-4 * abs(want), (method, got, want)
+    assert report.count('in the x–y plane (z = 0 m throughout)') == len(summary['controllers'])
+
+
+def test_a_spatial_tip_path_is_drawn_in_its_three_projections(tmp_path):
+    """The PUMA's Cartesian task (tool0 rises 0.2 m) is drawn in x–y, x–z and y–z, and says so.
+
+    A coarse link_fl study of config/puma560_cartesian.yaml; the report names the z range of
+    the desired path (from −0.1144 to 0.08565 m: path.z's polynomial at 0 and 5 s).
+    """
+    config = load_config(REPO / 'config' / 'puma560_cartesian.yaml')
+    config = coarse(config, payload_step=4.0, tolerance=1.0, max_payload=8.0,
+                    methods=('link_fl',))
+    summary = study.run_and_report(config, tmp_path, show_progress=False)
+    report = (tmp_path / 'report.md').read_text()
+    assert ('in space, in its x–y, x–z and y–z projections (z from -0.1144 to 0.08565 m)'
+            in report)
+    assert_png(tmp_path / 'link_fl_path.png')
+    trials = summary['controllers']['link_fl']['search']['trials']
+    assert all(t['max_orientation_error_rad'] > 0.0 for t in trials)
