@@ -4,8 +4,8 @@
 
 For each arm, its joint-path preset and its Cartesian preset (config/*_cartesian.yaml; the
 paper's arm: its analytic path and the same path by numerical inverse kinematics, path.seed_q
-given), side by side in this process, best of --runs after a warm-up (which compiles, or loads
-from the disk cache):
+given), side by side in this process, best of --runs rounds after a warm-up (which compiles,
+or loads from the disk cache); each round runs every measurement of an arm once, in turn:
 
 - reference: the path's joint reference at every control sample (fjr_controller.reference.
   CachedReference: inverse kinematics and its checks, the desired tips and rotations), built
@@ -43,15 +43,21 @@ ARMS = (
 )
 
 
-def best(f, runs):
-    """Best wall time [s] of `runs` calls of f after one warm-up."""
-    f()
-    times = []
-    for _ in range(runs):
-        t0 = time.perf_counter()
+def interleaved(fs, runs):
+    """Best wall time [s] of each of the calls `fs` over `runs` rounds, after one warm-up each.
+
+    Each round calls every f once, in turn, so that a load that comes and goes on a shared
+    machine falls on all of them alike.
+    """
+    for f in fs:
         f()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+    times = [[] for _ in fs]
+    for _ in range(runs):
+        for f, spent in zip(fs, times):
+            t0 = time.perf_counter()
+            f()
+            spent.append(time.perf_counter() - t0)
+    return [min(spent) for spent in times]
 
 
 def cartesian_of(joint, cartesian):
@@ -73,11 +79,10 @@ def build_time(config):
     return time.perf_counter() - t0
 
 
-def reference_time(config, runs):
-    """Best time [s] to build the path's reference at every control sample."""
+def reference_call(config):
+    """A call that builds the path's reference at every control sample, from a new path."""
     period = config.controller.period_ns
-    return best(lambda: CachedReference(desired_path(config.path, config.robot), config.robot,
-                                        period), runs)
+    return lambda: CachedReference(desired_path(config.path, config.robot), config.robot, period)
 
 
 def main():
@@ -93,19 +98,18 @@ def main():
           'first trial / joint trial | trial / joint trial |')
     print('|---|---|---:|---:|---:|---:|---:|---:|')
     for name, joint, cartesian in ARMS:
-        rows = []
-        for kind, config in (('joint' if cartesian else 'cartesian, analytic',
-                              load_config(REPO / 'config' / joint)),
-                             ('cartesian, numerical IK', cartesian_of(joint, cartesian))):
-            config = method_config(config, args.method)
-            built = build_time(config)
-            reference = reference_time(config, args.runs)
-            trial = best(lambda c=config: run_trial(c, 0.0), args.runs)
-            rows.append((kind, built, reference, trial))
-        base = rows[0][3]
-        for kind, built, reference, trial in rows:
+        kinds = ('joint' if cartesian else 'cartesian, analytic', 'cartesian, numerical IK')
+        configs = [method_config(c, args.method) for c in (
+            load_config(REPO / 'config' / joint), cartesian_of(joint, cartesian))]
+        built = [build_time(c) for c in configs]
+        calls = []
+        for config in configs:
+            calls += [reference_call(config), lambda c=config: run_trial(c, 0.0)]
+        spent = interleaved(calls, args.runs)
+        base = spent[1]
+        for kind, build, reference, trial in zip(kinds, built, spent[0::2], spent[1::2]):
             first = reference + trial
-            shown = '—' if math.isclose(built, 0.0, abs_tol=1e-3) else f'{built:.2f}'
+            shown = '—' if math.isclose(build, 0.0, abs_tol=1e-3) else f'{build:.2f}'
             print(f'| {name} | {kind} | {shown} | {reference * 1e3:.1f} | {trial * 1e3:.1f} | '
                   f'{first * 1e3:.1f} | {first / base:.2f} | {trial / base:.2f} |', flush=True)
 

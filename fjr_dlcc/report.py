@@ -184,7 +184,7 @@ def _projection(ax, shown, gain, axes, t_end, legend):
     ax.set_xlabel(f'{AXIS_NAMES[i]} [m]')
     ax.set_ylabel(f'{AXIS_NAMES[j]} [m]')
     if legend:
-        ax.legend(fontsize=8, loc='lower left')
+        ax.legend(fontsize=8, loc='best')
     ax.grid(alpha=0.3)
 
 
