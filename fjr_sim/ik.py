@@ -28,16 +28,19 @@ path is linear in z⁽ᵏ⁾ with the matrix A = ∂G/∂z, so
 the recursion fjr_sim.kinematics writes by hand for the planar arm (docs/design.md §1), here
 from casadi.jtimes (forward mode) on G, exactly.
 
-The measures the path is checked against (path.singularity_margin μ, fjr_sim.path.TaskPath):
-- `sigma`: the smallest singular value of W·J, J the constrained Jacobian and W = 1/L on its
-  position rows (L the arm's reach, `ArmPose.reach`), 1 on its angle rows: a tip motion of L
-  counts as one radian of turning. It is 0 exactly where the arm cannot move along some
-  combination of the constrained coordinates (a singular pose).
-- `cos_pitch`: |cos pitch| of the tip frame; where it is 0 roll and yaw are not defined (the
-  fixed-axis angles' own singularity), so it counts when roll or yaw is constrained.
-- `curvature` (m < n): the smallest eigenvalue of the Hessian of the Lagrangian,
-  I − Σ λ_i·∇²c_i, on the null space of J: positive where the rule's q is a strict nearest
-  point; at 0 the nearest point branches and its derivatives are not defined.
+The tests every sample must pass (path.singularity_margin μ; fjr_sim.path.TaskPath refuses the
+path at the first that fails, with `TaskSolver.measures`' values there):
+- regular: σ_min(W·J) > μ, the smallest singular value of W·J, J the constrained Jacobian and
+  W = 1/L on its position rows (L the arm's reach, `ArmPose.reach`), 1 on its angle rows: a tip
+  motion of L counts as one radian of turning. It is 0 exactly where the arm cannot move along
+  some combination of the constrained coordinates (a singular pose).
+- |cos pitch| > μ of the tip frame when roll or yaw is constrained: at 0 they are not defined
+  (the fixed-axis angles' own singularity).
+- nearest (m < n): the least eigenvalue of the Hessian of the Lagrangian, I − Σ λ_i·∇²c_i, on
+  the null space of J above μ: the rule's q is a strict nearest point there; at 0 the nearest
+  point branches and its derivatives are not defined.
+Both eigenvalue tests run in the compiled code as positive definiteness of a matrix minus μ
+(the pivots of its L·D·Lᵀ factorization), at every sample.
 """
 
 import functools
@@ -95,7 +98,7 @@ class ArmPose:
         T = kd.forward_kinematics(chain.tip_frame, base, q)
         R = T[:3, :3]
         angles, self.cos_pitch = _fixed_axis_angles(R)
-        self.q, self.R = q, R
+        self.q = q
         self.c = ca.vertcat(T[:3, 3], *angles)
         origins = [kd.forward_kinematics(link, base, q)[:3, 3]
                    for link in (*chain.links, chain.tip_frame)]
@@ -253,7 +256,7 @@ class TaskSolver:
         self._residual = ca.Function('residual', [z, x, seed], [ca.mmax(ca.fabs(G))])
         self._measures = ca.Function('measures', [q, seed], ca.Function(
             'kkt', [z, seed], [WJ, H])(of_q(q, seed), seed))
-        name = f'n{n}_{"".join(ch[0] for ch in coordinates)}{m}_{_tag(pose.chain)}'
+        name = f'n{n}_{"_".join(coordinates)}_{_tag(pose.chain)}'
         self._track = BufferedCall(compiled(self._track_definition(step, of_q, name)))
         self._polish = BufferedCall(compiled(self._polish_definition(step, of_q, name)))
         self._jets = BufferedCall(compiled(self._jets_definition(
