@@ -16,10 +16,11 @@ of the constraint adds a pull toward q_s. The path q(t) is a smooth function of 
 derivatives are exact. An arm with more constrained coordinates than joints is refused by the
 caller (fjr_sim.path.TaskPath).
 
-Solving, with z = q (m = n) or z = (q, λ): q(0) by damped least squares from q_s, then Newton on
-G; each later sample by NEWTON_STEPS Newton steps from the quadratic extrapolation of the three
-samples before it (warm start), CHUNK samples per call of compiled code; samples whose residual
-is still above TOLERANCE get POLISH_STEPS more. λ is the least-squares multiplier of q,
+Solving, with z = q (m = n) or z = (q, λ): q(0) by damped least squares from q_s (for m < n then
+down the distance to q_s along the self-motion, to a nearest point), then Newton on G; each
+later sample by NEWTON_STEPS Newton steps from the quadratic extrapolation of the three samples
+before it (warm start), CHUNK samples per call of compiled code; samples whose residual is
+still above TOLERANCE get POLISH_STEPS more. λ is the least-squares multiplier of q,
 (J·Jᵀ)⁻¹·J·(q − q_s), exact at a solution. Derivatives: the k-th time derivative of G along the
 path is linear in z⁽ᵏ⁾ with the matrix A = ∂G/∂z, so
 
@@ -64,6 +65,8 @@ POLISH_STEPS = 8  # more Newton steps for a sample whose residual is above TOLER
 TOLERANCE = 1e-12  # largest residual of a solved sample [m, rad] (per metre of reach)
 START_STEPS = 200  # damped least-squares and Newton steps from q_s to the path's start
 START_STEP_RAD = 0.5  # largest joint step of the damped least squares [rad]
+DESCENT_STEPS = 2000  # steps down the distance to the seed (m < n), from the pose's start
+DESCENT_STOP_RAD = 1e-6  # the null-space offset at which Newton takes over [rad]
 PROBES = 8  # seeded random configurations that find the coordinates an arm cannot move
 PROBE_SEED = 20250117
 IMMOVABLE = 1e-9  # largest |∂c_i/∂q| of a coordinate the arm cannot move [m/rad, rad/rad]
@@ -333,22 +336,16 @@ class TaskSolver:
     def start(self, x0, seed):
         """Link angles q [rad] with c(q) = x0 near `seed` (m < n: the nearest), else None.
 
-        Damped least squares from the seed (steps of at most START_STEP_RAD) onto the path's
-        start, then Newton on G (for m < n it moves to the nearest point).
+        Damped least squares from the seed onto the path's start; for m < n then down the
+        distance to the seed along the self-motion (the seed's offset projected on J's null
+        space, and back onto the pose), to a nearest point, not a saddle; then Newton on G.
         """
-        q = np.array(seed, dtype=float)
         x0 = np.asarray(x0, dtype=float)
-        for _ in range(START_STEPS):
-            r, J = (np.asarray(v.full()) for v in self._local(q, x0))
-            r = r.reshape(-1)
-            if not (np.all(np.isfinite(r)) and np.all(np.isfinite(J))):
-                return None
-            if np.max(np.abs(r)) <= self.tolerance:
-                break
-            damping = 1e-6 * np.trace(J @ J.T) / self.m
-            dq = -J.T @ np.linalg.solve(J @ J.T + damping * np.eye(self.m), r)
-            size = np.linalg.norm(dq)
-            q = q + (dq if size <= START_STEP_RAD else dq * (START_STEP_RAD / size))
+        q = self._onto(np.array(seed, dtype=float), x0)
+        if q is not None and self.redundant:
+            q = self._nearest(q, x0, np.asarray(seed, dtype=float))
+        if q is None:
+            return None
         z = np.asarray(self._of_q(q, seed).full()).reshape(-1)
         for _ in range(START_STEPS):
             residual = float(self._residual(z, x0, seed))
@@ -358,6 +355,40 @@ class TaskSolver:
                 return z[:self.n]
             z = np.asarray(self._step(z, x0, seed).full()).reshape(-1)
         return None
+
+    def _onto(self, q, x0):
+        """Q moved onto the pose x0 by damped least squares (steps ≤ START_STEP_RAD), or None."""
+        for _ in range(START_STEPS):
+            r, J = (np.asarray(v.full()) for v in self._local(q, x0))
+            r = r.reshape(-1)
+            if not (np.all(np.isfinite(r)) and np.all(np.isfinite(J))):
+                return None
+            if np.max(np.abs(r)) <= self.tolerance:
+                return q
+            damping = 1e-6 * np.trace(J @ J.T) / self.m
+            dq = -J.T @ np.linalg.solve(J @ J.T + damping * np.eye(self.m), r)
+            size = np.linalg.norm(dq)
+            q = q + (dq if size <= START_STEP_RAD else dq * (START_STEP_RAD / size))
+        return None
+
+    def _nearest(self, q, x0, seed):
+        """From q on the pose, down |q − seed| along the pose's self-motion; None if lost.
+
+        Each step removes the null-space part of q − seed (at most START_STEP_RAD) and goes
+        back onto the pose, until it is below DESCENT_STOP_RAD (Newton finishes from there).
+        """
+        for _ in range(DESCENT_STEPS):
+            J = np.asarray(self._local(q, x0)[1].full())
+            offset = q - seed
+            step = offset - J.T @ np.linalg.lstsq(J.T, offset, rcond=None)[0]
+            size = np.linalg.norm(step)
+            if size <= DESCENT_STOP_RAD:
+                return q
+            q = self._onto(q - (step if size <= START_STEP_RAD else
+                               step * (START_STEP_RAD / size)), x0)
+            if q is None:
+                return None
+        return q
 
     def solve(self, anchor, times, x_jets, seed, margin):
         """The Solution at `times` (increasing, none before the anchor) from a solved sample.

@@ -304,6 +304,45 @@ def test_a_redundant_arm_takes_the_joint_angles_nearest_to_the_seed(planar3):
     assert worst[1] < 5e-11 and worst[2] < 1e-8 and worst[3] < 3e-6 and worst[4] < 2e-5, worst
 
 
+def self_motion(x, y, phi):
+    """(q, unit normal N toward the centre of curvature, radius r [rad]) of a self-motion.
+
+    The 3-joint arm's self-motion q(φ) with the tip at (x, y): the closed form's q, dq/dφ and
+    d²q/dφ² (its jets in φ); the curvature κ is the part of q'' normal to q', over |q'|².
+    """
+    jets = planar3_closed_form(*(np.array([[v], [0.0], [0.0]]) for v in (x, y)),
+                               np.array([[phi], [1.0], [0.0]]))[:, :, 0]
+    q, d1, d2 = jets[:, 0], jets[:, 1], jets[:, 2]
+    tangent = d1 / np.linalg.norm(d1)
+    kappa = (d2 - (d2 @ tangent) * tangent) / (d1 @ d1)
+    return q, kappa / np.linalg.norm(kappa), 1.0 / np.linalg.norm(kappa)
+
+
+@pytest.mark.parametrize('s', [0.9, 0.97])
+def test_a_nearest_point_about_to_branch_is_refused(planar3, s):
+    """The seed on the normal of the self-motion at s × its radius of curvature r.
+
+    The distance to the seed along the self-motion has the second derivative 1 − s there (per
+    arc length): the reduced Hessian's least eigenvalue. At s = 0.9 (0.1 > the margin 0.05) the
+    rule takes that point (1e-12 rad) and measures 0.1 (1e-9); at s = 0.97 (0.03) the path is
+    refused at t = 0, naming 0.03. The tip at (0.4, 0.2) m, φ = −2.3 rad, where r = 0.46 rad.
+    """
+    q0, normal, radius = self_motion(0.4, 0.2, -2.3)
+    seed = q0 + s * radius * normal
+    spec = replace(planar3.path, x=(0.4,), y=(0.2,), yaw=(), seed_q=tuple(seed), duration=0.01)
+    if s < 0.95:
+        reference = reference_of(planar3, spec)
+        np.testing.assert_allclose(reference.R[:3, 0], q0, rtol=0.0, atol=1e-12)
+        _, curvature = reference.path.solver.measures(q0, seed)
+        assert curvature == pytest.approx(1.0 - s, abs=1e-9)
+        return
+    with pytest.raises(PathError, match=r'at t = 0 s, pose \(x = 0\.4 m, y = 0\.2 m\): the joint '
+                                        r'angles nearest to path\.seed_q are not a strict nearest '
+                                        r'point .* the least eigenvalue of the reduced Hessian is '
+                                        r'0\.03, not above path\.singularity_margin = 0\.05'):
+        reference_of(planar3, spec)
+
+
 # -- tracking ---------------------------------------------------------------------------------
 
 @pytest.mark.parametrize(('config', 'tip', 'turn'), [
