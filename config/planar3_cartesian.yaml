@@ -16,17 +16,19 @@
       tau_stall: 60.0         # stall torque, each joint [N·m]
       w_noload: 5.0           # no-load speed, each joint [rad/s]
     path:
-      type: cartesian         # the tool pose: x, y (tip origin) and yaw (its angle in the plane)
-      duration: 5.0           # straight line from (0.85, -0.59) m to (1.0, 0.24) m, yaw 0.1 -> 0.5 rad,
-                              # each x0 + Δ·(10τ³ − 15τ⁴ + 6τ⁵), τ = t/T, ascending powers of t
-      x: [0.85, 0.0, 0.0, 0.012, -0.0036, 0.000288]     # [m]
-      y: [-0.59, 0.0, 0.0, 0.0664, -0.01992, 0.0015936]   # [m]
-      yaw: [0.1, 0.0, 0.0, 0.032, -0.0096, 0.000768]      # [rad]
-      seed_q: [-1.2, 0.8, 0.5]  # near the start: elbows as in config/planar3_vertical.yaml [rad]
+      # The tool pose: x, y (the tip's origin) and yaw (its angle in the plane), a straight line
+      # from (0.85, -0.59) m to (1.0, 0.24) m while yaw goes 0.1 -> 0.5 rad; each
+      # x0 + Δ·(10τ³ − 15τ⁴ + 6τ⁵), τ = t/T, in ascending powers of t.
+      type: cartesian
+      duration: 5.0           # T [s]
+      x: [0.85, 0.0, 0.0, 0.012, -0.0036, 0.000288]        # [m]
+      y: [-0.59, 0.0, 0.0, 0.0664, -0.01992, 0.0015936]    # [m]
+      yaw: [0.1, 0.0, 0.0, 0.032, -0.0096, 0.000768]       # [rad]
+      seed_q: [-1.2, 0.8, 0.5]  # near the start, elbows as in planar3_vertical.yaml [rad]
       singularity_margin: 0.05
     controller:
       method: link_fl
-      poles: [-30.0]          # closed-loop poles [1/s]: at −30 link_fl tracks the tip to 0.1 µm
+      poles: [-30.0]          # closed-loop poles [1/s]: link_fl tracks the tip to 0.083 µm
       rate_hz: 1000.0
       initial_state: design
       model_knows_payload: true

@@ -16,20 +16,22 @@
       tau_stall: [100.0, 60.0, 40.0, 10.0, 10.0, 10.0]  # link side [N·m]
       w_noload: 10.0          # link side, each joint [rad/s]
     path:
-      type: cartesian         # the tool pose, all six coordinates of tool0 in the base frame
-      duration: 5.0           # from the pose at seed_q: 0.1 m along x, 0.3 m along y, up 0.2 m, while
-                              # roll −0.3, pitch +0.3, yaw −0.5 rad; each x0 + Δ·(10τ³ − 15τ⁴ + 6τ⁵), τ = t/T
+      # The tool pose, all six coordinates of tool0 in the base frame: from its pose at seed_q
+      # 0.1 m along x, 0.3 m along y and 0.2 m up while roll −0.3, pitch +0.3, yaw −0.5 rad;
+      # each x0 + Δ·(10τ³ − 15τ⁴ + 6τ⁵), τ = t/T, in ascending powers of t.
+      type: cartesian
+      duration: 5.0           # T [s]
       x: [0.596303, 0.0, 0.0, 0.008, -0.0024, 0.000192]      # [m]
-      y: [-0.15005, 0.0, 0.0, 0.024, -0.0072, 0.000576]     # [m]
-      z: [-0.114354, 0.0, 0.0, 0.016, -0.0048, 0.000384]    # [m]
-      roll: [3.141593, 0.0, 0.0, -0.024, 0.0072, -0.000576]  # [rad], about the base x axis (tool pointing down)
-      pitch: [0.0, 0.0, 0.0, 0.024, -0.0072, 0.000576]      # [rad], about the base y axis
-      yaw: [3.141593, 0.0, 0.0, -0.04, 0.012, -0.00096]   # [rad], about the base z axis
+      y: [-0.15005, 0.0, 0.0, 0.024, -0.0072, 0.000576]      # [m]
+      z: [-0.114354, 0.0, 0.0, 0.016, -0.0048, 0.000384]     # [m]
+      roll: [3.141593, 0.0, 0.0, -0.024, 0.0072, -0.000576]  # about base x [rad]: tool down
+      pitch: [0.0, 0.0, 0.0, 0.024, -0.0072, 0.000576]       # about base y [rad]
+      yaw: [3.141593, 0.0, 0.0, -0.04, 0.012, -0.00096]      # about base z [rad]
       seed_q: [0.0, 0.785398163397, 3.14159265359, 0.0, -0.785398163397, 0.0]  # [rad]
       singularity_margin: 0.05
     controller:
       method: link_fl
-      poles: [-40.0]          # closed-loop poles [1/s]: at −40 link_fl tracks the tip to 0.3 µm (−10: 79 µm, the zero-order hold)
+      poles: [-40.0]          # [1/s]: link_fl tracks the tip to 0.27 µm (−10: 79 µm, the ZOH)
       rate_hz: 1000.0
       initial_state: design
       model_knows_payload: true
