@@ -28,6 +28,7 @@ from fjr_sim import files
 from fjr_sim import robot as robots
 from fjr_sim.clock import sample_count, sample_time
 from fjr_sim.compiled import BufferedCall
+from fjr_sim.ik import arm_pose
 from fjr_sim.motor_band import band
 from fjr_sim.params import ConfigError, load_config
 from fjr_sim.path import PathError
@@ -240,6 +241,7 @@ class Trial:
     tip: np.ndarray  # (k, 3) [m]
     tip_d: np.ndarray  # (k, 3) desired [m]
     tip_error: np.ndarray  # (k,) distance tip to desired point [m]
+    orientation_error: np.ndarray  # (k,) angle of the tip frame from its desired rotation [rad]
     joint_utilization: np.ndarray  # (k, n) commanded torque / band limit on its side [-]
     reason: str  # '' or why the trial diverged
     complete: bool  # every sample of the path was reached
@@ -269,7 +271,8 @@ def evaluate_samples(setup, states, commands, reason='', measured=None):
     """The Trial of recorded true states (k × 4n) and commands (k × n) of a trial of `setup`.
 
     `measured` (k × 4n) is what the controller saw; None: the true states (exact sensing). The
-    verdict uses the true states: the true tip for accuracy, the true rotor speeds for the band.
+    verdict uses the true states: the true tip for accuracy, the true rotor speeds for the band;
+    the orientation error is the true tip frame's rotation from the reference's (reported only).
     """
     n = setup.chain.n
     state = np.asarray(states, dtype=float).reshape(-1, 4 * n)
@@ -277,8 +280,8 @@ def evaluate_samples(setup, states, commands, reason='', measured=None):
     k = len(state)
     reference = setup.reference
     t = reference.times[:k].copy()  # a trial's samples are the first k of its path's
-    return _trial(setup, t, state, seen, commands, reference.tips[:k].copy(), reason,
-                  complete=(k == setup.steps + 1 and not reason))
+    return _trial(setup, t, state, seen, commands, reference.tips[:k].copy(),
+                  reference.rotations[:k], reason, complete=(k == setup.steps + 1 and not reason))
 
 
 def evaluate_stamped(setup, times, states, commands):
@@ -294,11 +297,14 @@ def evaluate_stamped(setup, times, states, commands):
     t = np.asarray(times, dtype=float)
     period = setup.period_ns / 1e9
     complete = len(t) > 0 and t[0] <= period and t[-1] >= setup.config.path.duration - period
-    return _trial(setup, t, state, state, commands, setup.reference.tips_at(t), '', complete)
+    return _trial(setup, t, state, state, commands, *setup.reference.poses_at(t), '', complete)
 
 
-def _trial(setup, t, state, seen, commands, tip_d, reason, complete):
-    """The Trial of samples at times t: the band's torque, utilization and tip error."""
+def _trial(setup, t, state, seen, commands, tip_d, rotations_d, reason, complete):
+    """The Trial of samples at times t: the band's torque, utilization, tip and orientation.
+
+    The errors are against the desired tips (k × 3) and tip-frame rotations (k × 3 × 3).
+    """
     config = setup.config
     n = setup.chain.n
     tau_cmd = np.asarray(commands, dtype=float).reshape(-1, n)
@@ -311,9 +317,10 @@ def _trial(setup, t, state, seen, commands, tip_d, reason, complete):
     with np.errstate(invalid='ignore', over='ignore'):
         tip = robots.numeric(config.robot).tips(state[:, :n])
         tip_error = np.linalg.norm(tip - tip_d, axis=1)
+        orientation = arm_pose(setup.chain).orientation_errors(state[:, :n], rotations_d)
     return Trial(config.controller.method, setup.payload, setup.model_payload, setup.gains, t,
-                 state, seen, tau_cmd, tau, tip, tip_d, tip_error, joint_utilization, reason,
-                 complete)
+                 state, seen, tau_cmd, tau, tip, tip_d, tip_error, orientation,
+                 joint_utilization, reason, complete)
 
 
 def run_trial(config, payload):
