@@ -320,7 +320,8 @@ def floats(text):
     return values
 
 
-NUMBER_LIST_OPTIONS = ('--poles', '--gains', '--sweep-poles', '--optimize-poles')
+NUMBER_LIST_OPTIONS = ('--poles', '--gains', '--sweep-poles', '--optimize-poles', '--axial',
+                       '--radial')
 
 
 def _negative_number(text):

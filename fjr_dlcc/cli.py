@@ -14,11 +14,15 @@ from fjr_controller.trial import (
     attach_number_lists,
     floats,
 )
-from fjr_dlcc import parallel, study, tradeoffs
+from fjr_dlcc import diagram, parallel, study, tradeoffs
 from fjr_sim.compiled import check_cache_dir
 from fjr_sim.params import ConfigError, load_config
 from fjr_sim.path import PathError
 from fjr_sim.truth import draw_config
+
+DIAGRAM_AXIAL = DIAGRAM_RADIAL = '0,0.2,3'  # [m, m, -]
+DEFAULTS = {'axial': DIAGRAM_AXIAL, 'radial': DIAGRAM_RADIAL, 'axial_axis': 'z',
+            'radial_axis': 'x'}
 
 
 def names(text):
@@ -59,6 +63,21 @@ def parser():
                    help='DLCC against path duration [s], e.g. 3,4,5,6,8,10')
     p.add_argument('--carry', type=float,
                    help='with --sweep-duration: shortest duration that carries this payload [kg]')
+    tradeoff.add_argument('--payload-diagram', action='store_true',
+                          help="load diagram: the DLCC with the payload's centre of mass at "
+                               'each point of the --axial × --radial grid in the tip frame')
+    p.add_argument('--axial', default=DIAGRAM_AXIAL, metavar='LO,HI,COUNT',
+                   help='with --payload-diagram: axial offsets [m] along --axial-axis, or one '
+                        f'value (default {DIAGRAM_AXIAL})')
+    p.add_argument('--radial', default=DIAGRAM_RADIAL, metavar='LO,HI,COUNT',
+                   help='with --payload-diagram: radial offsets [m] along --radial-axis, or one '
+                        f'value (default {DIAGRAM_RADIAL})')
+    p.add_argument('--axial-axis', default='z', choices=diagram.AXES,
+                   help='with --payload-diagram: the tip frame axis of the axial offset '
+                        '(default z, the flange axis)')
+    p.add_argument('--radial-axis', default='x', choices=diagram.AXES,
+                   help='with --payload-diagram: the tip frame axis of the radial offset '
+                        '(default x)')
     add_controller_options(p)
     add_truth_options(p)
     return p
@@ -81,7 +100,18 @@ def configure(args):
         raise ConfigError('--carry needs --sweep-duration (the durations to search between)')
     if args.optimize_poles is not None and len(args.optimize_poles) != 2:
         raise ConfigError('--optimize-poles takes two poles LO,HI [1/s], e.g. -40,-2')
+    grid_options = [f'--{name.replace("_", "-")}' for name in (
+        'axial', 'radial', 'axial_axis', 'radial_axis') if getattr(args, name) != DEFAULTS[name]]
+    if grid_options and not args.payload_diagram:
+        raise ConfigError(f'{", ".join(grid_options)} need(s) --payload-diagram')
     return config
+
+
+def diagram_grid(args):
+    """The load diagram's Grid of the command line."""
+    return diagram.Grid(diagram.offsets(args.axial, '--axial'),
+                        diagram.offsets(args.radial, '--radial'), args.axial_axis,
+                        args.radial_axis)
 
 
 def main(argv=None):
@@ -90,6 +120,7 @@ def main(argv=None):
     logging.basicConfig(level=logging.INFO, format='%(message)s')
     try:
         config = configure(args)
+        grid = diagram_grid(args) if args.payload_diagram else None
         check_cache_dir()  # one clear error, before any worker starts
         executor = parallel.executor(args.workers, args.scheduler)
     except (ConfigError, PathError, OSError, ValueError) as error:
@@ -105,6 +136,9 @@ def main(argv=None):
             tradeoffs.run_optimal_poles(config, tuple(args.optimize_poles), out, executor, show,
                                         args.fresh)
             report = 'optimal_poles.md'
+        elif grid is not None:
+            diagram.run_payload_diagram(config, grid, out, executor, show, args.fresh)
+            report = 'payload_diagram.md'
         elif args.sweep_duration:
             tradeoffs.run_duration_sweep(config, args.sweep_duration, out, args.carry, executor,
                                          show, args.fresh)

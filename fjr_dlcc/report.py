@@ -419,6 +419,45 @@ def _coefficient_table(summary):
     return table(headers, rows, 'lrrrrrl')
 
 
+def static_text(static):
+    """'3.766 kg (joint 1 at t = 3.317 s)' or why the static limit is unbounded."""
+    if static['kg'] is None:
+        return "unbounded: the payload's weight loads no joint on this path (no gravity)"
+    return f"{static['kg']:.3f} kg (joint {static['joint']} at t = {static['time_s']:.3f} s)"
+
+
+def motion_share(dlcc, static):
+    """(DLCC / static capacity, 1 − that: the share of the static capacity the motion costs).
+
+    None for both when the static limit is unbounded or zero.
+    """
+    if dlcc is None or static['kg'] is None or static['kg'] == 0.0:
+        return None, None
+    share = dlcc / static['kg']
+    return share, 1.0 - share
+
+
+def _static_section(summary):
+    """The static limit beside each method's DLCC, and what the motion costs."""
+    static = summary['static_capacity']
+    headers = ['method', 'DLCC (search) [kg]', 'static capacity [kg]', 'DLCC / static',
+               'the motion costs']
+    rows = []
+    for method, c in summary['controllers'].items():
+        dlcc = c['search']['dlcc_kg']
+        share, cost = motion_share(dlcc, static)
+        rows.append([method, kg(dlcc), kg(static['kg']),
+                     DASH if share is None else f'{100.0 * share:.1f} %',
+                     DASH if cost is None else f'{100.0 * cost:.1f} %'])
+    return ['### Static limit', '',
+            f'Static capacity: {static_text(static)}. The largest payload the arm holds still '
+            'at every pose of the desired path with the stall torques and no motion (as '
+            "MoveIt's getMaxPayload and the Robotics Toolbox's payload_capacity define it; at "
+            'rest the springs carry g(q), so the stiffness does not enter). The motion costs '
+            '1 − DLCC / static capacity of it.', '',
+            *table(headers, rows, 'lrrrr'), '']
+
+
 def _notes(summary):
     notes = []
     for method, c in summary['controllers'].items():
@@ -456,9 +495,7 @@ def _truth_text(cfg):
     errors = cfg['plant_error']
     shown = [f'{name} {percent_text(errors[name])}' for name in UNCERTAIN
              if any(as_list(errors[name]))]
-    rho = cfg['robot']['payload_gyration']
-    return ((', '.join(shown) if shown else 'exact')
-            + (f', payload radius of gyration {rho:g} m' if rho else ''))
+    return ', '.join(shown) if shown else 'exact'
 
 
 def _values_text(value, unit, digits='g'):
@@ -477,6 +514,16 @@ def _robot_text(r):
             f"m2 = {r['m2']:g} kg, lc1 = {r['lc1']:g} m, lc2 = {r['lc2']:g} m, "
             f"I1 = {r['I1']:.4g} kg·m², I2 = {r['I2']:.4g} kg·m², m_ee = {r['m_ee']:g} kg, "
             + springs)
+
+
+def payload_text(r):
+    """The payload body: '- payload: centre of mass (0, 0, 0.1) m in `tool0`, radii …'."""
+    com = ', '.join(f'{v:g}' for v in r['payload_com'])
+    radii = as_list(r['payload_gyration'])
+    gyration = (f'{radii[0]:g} m' if len(radii) == 1 else
+                '(' + ', '.join(f'{v:g}' for v in radii) + ') m')
+    return (f"- payload: a body with its centre of mass at ({com}) m in `{r['tip_frame']}`, "
+            f'radii of gyration {gyration} about it (inertia payload·diag(r²))')
 
 
 def _path_text(p):
@@ -505,6 +552,7 @@ def _config_section(summary):
         _robot_text(r),
         f"- motor (eq. 9): tau_stall = {_values_text(m['tau_stall'], 'N·m')}, "
         f"w_noload = {_values_text(m['w_noload'], 'rad/s')}",
+        payload_text(r),
         _path_text(p),
         f"- controller: {ctl['rate_hz']:g} Hz zero-order hold, initial state "
         f"`{ctl['initial_state']}`, model payload "
@@ -569,6 +617,7 @@ def write_report(summary, results, out):
               '(config/paper.yaml is chosen to reproduce its case study, not tuned to match).',
               '',
               image('DLCC by method', 'dlcc_by_method.png'), '',
+              *_static_section(summary),
               '### Search', '', *_search_table(summary), '',
               'Margin at DLCC: limit − worst value of the binding constraint on the trial at the '
               'DLCC (utilization: 1 − max utilization).', '',

@@ -35,6 +35,7 @@ from fjr_dlcc.parallel import Serial
 from fjr_dlcc.progress import Progress, search_trials_guess
 from fjr_dlcc.robust import draw_entry, robust_summary
 from fjr_dlcc.search import search
+from fjr_dlcc.static_capacity import static_capacity
 from fjr_sim import __version__, files
 from fjr_sim import robot as robots
 from fjr_sim.params import ConfigError, default_config_path, joint_values, load_config
@@ -307,9 +308,14 @@ def paper_case(config):
 
 
 def summarize(config, results, robust=None):
-    """summary.json of a study: config, fjr version, and every method (with its robust draws)."""
+    """summary.json of a study: config, fjr version, the static limit, every method's DLCC.
+
+    `static_capacity` (fjr_dlcc.static_capacity): the payload the arm holds still at every pose
+    of the path, beside which each method's DLCC shows what the motion costs.
+    """
     robust = robust or {}
     return {'fjr_version': __version__, 'config': config.to_dict(),
+            'static_capacity': static_capacity(config).as_dict(),
             'controllers': {r.method: method_summary(r, robust.get(r.method)) for r in results}}
 
 
@@ -363,7 +369,7 @@ def report_study(config, nominal, robust, out):
 
 
 def print_table(summary, file=sys.stdout):
-    """DLCC by method, search and coefficient (and robust), beside the paper's figures."""
+    """DLCC by method, search and coefficient (and robust), beside the paper's figures; static."""
     robust = any('robust' in c for c in summary['controllers'].values())
     print(f'{"method":<12} {"search [kg]":>11} {"binding":>9} {"coef. [kg]":>10} '
           f'{"paper [kg]":>10}' + (f' {"robust [kg]":>11}' if robust else ''), file=file)
@@ -375,6 +381,11 @@ def print_table(summary, file=sys.stdout):
         if robust:
             line += f' {c["robust"]["dlcc_kg"]:>11.3f}'
         print(line, file=file)
+    static = summary['static_capacity']
+    print('static capacity (held still, stall torques): ' + (
+        'unbounded (the payload loads no joint)' if static['kg'] is None else
+        f"{static['kg']:.3f} kg, joint {static['joint']} at t = {static['time_s']:.3f} s"),
+        file=file)
 
 
 if __name__ == '__main__':

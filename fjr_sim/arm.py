@@ -22,21 +22,24 @@ import casadi as ca
 import numpy as np
 from urdf_parser_py.urdf import URDF
 
+from fjr_sim.payload import BODY_SIZE, inertia_matrix
 from fjr_sim.state import state_slices
 
 
 def param_layout(n):
-    """Slices of p: tip mass, tip inertia, K, Jr, and per link the mass, COM and inertia scales.
+    """Slices of p: end-effector mass, payload body, K, Jr, per link the mass, COM, inertia scales.
 
-        p = [m_tip, j_tip, K (n), Jr (n), mass (n), com (n), inertia (n)]      length 2 + 5n
+        p = [m_ee, payload (10), K (n), Jr (n), mass (n), com (n), inertia (n)]   length 11 + 5n
 
-    m_tip [kg] is a point body at the tip frame's origin (end-effector mass plus payload), j_tip
-    [kg·m²] its isotropic inertia about that point (payload·ρ²). Link i (the body joint i moves,
-    fixed children included) has its URDF mass, centre-of-mass offset and inertia about the
-    centre of mass each multiplied by its scale (1 for the model; 1 + error for a true plant).
+    m_ee [kg] is a point body at the tip frame's origin (the planar arm's end effector). The
+    payload is a rigid body fixed to the tip frame, given by its inertial parameters about the
+    tip frame's origin in the tip frame's axes, [m, m·c (3), m·J (6: xx, yy, zz, xy, xz, yz)]
+    (fjr_sim.payload): linear in the payload mass m. Link i (the body joint i moves, fixed
+    children included) has its URDF mass, centre-of-mass offset and inertia about the centre of
+    mass each multiplied by its scale (1 for the model; 1 + error for a true plant).
     """
-    names = ('m_tip', 'j_tip', 'K', 'Jr', 'mass', 'com', 'inertia')
-    sizes = (1, 1, n, n, n, n, n)
+    names = ('m_ee', 'payload', 'K', 'Jr', 'mass', 'com', 'inertia')
+    sizes = (1, BODY_SIZE, n, n, n, n, n)
     out, start = {}, 0
     for name, size in zip(names, sizes):
         out[name] = slice(start, start + size)
@@ -46,13 +49,13 @@ def param_layout(n):
 
 def param_count(n):
     """Length of p for n joints."""
-    return 2 + 5 * n
+    return 1 + BODY_SIZE + 5 * n
 
 
-def parameter_vector(n, m_tip, j_tip, K, Jr, mass=None, com=None, inertia=None):
-    """P as a numpy array; the scales default to 1 (the URDF's own values)."""
+def parameter_vector(n, m_ee, payload, K, Jr, mass=None, com=None, inertia=None):
+    """P as a numpy array; `payload` is the body's 10 parameters (fjr_sim.payload); scales 1."""
     one = np.ones(n)
-    parts = (np.atleast_1d(m_tip), np.atleast_1d(j_tip), K, Jr,
+    parts = (np.atleast_1d(m_ee), payload, K, Jr,
              one if mass is None else mass, one if com is None else com,
              one if inertia is None else inertia)
     p = np.concatenate([np.asarray(v, dtype=float).reshape(-1) for v in parts])
@@ -135,9 +138,11 @@ class SymbolicArm:
                 math, p[layout['mass']][i] * inertial.mass, p[layout['com']][i] * xyz, rpy,
                 p[layout['inertia']][i] * tensor)
         tip = tree.get_idx_from_name(self.chain.tip_link)
-        body = _spatial_inertia(math, p[layout['m_tip']], ca.DM(self.chain.tip_offset),
-                                [0.0] * 3, p[layout['j_tip']] * ca.SX.eye(3))
-        algorithms._spatial_inertias[tip] = algorithms._spatial_inertias[tip] + body
+        end_effector = _spatial_inertia(math, p[layout['m_ee']], ca.DM(self.chain.tip_offset),
+                                        [0.0] * 3, ca.SX.zeros(3, 3))
+        payload = math.asarray(payload_inertia(self.chain, p[layout['payload']]))
+        algorithms._spatial_inertias[tip] = (algorithms._spatial_inertias[tip] + end_effector
+                                             + payload)
 
     def substitute(self, expr, **values):
         """`expr` with the named symbols (q, dq, ddq, d3q, d4q, p) replaced by expressions."""
@@ -205,6 +210,30 @@ class SymbolicArm:
         spring = x[sth] - q
         return 0.5 * (ca.dot(dq, self.mass_matrix(q, p) @ dq) + ca.dot(Jr * dth, dth)
                       + ca.dot(K * spring, spring))
+
+
+def payload_inertia(chain, body):
+    """The payload's 6 × 6 spatial inertia at tip_link's origin, in adam's block order.
+
+    `body` = [m, h = m·c, m·J] about the tip frame's origin in its axes (fjr_sim.payload). With
+    R and o the tip frame's rotation and origin in tip_link: h' = R·h, J' = R·(m·J)·Rᵀ, and
+    about tip_link's origin the first moment H = m·o + h' and the inertia
+    I = J' + m·(|o|²·1 − o·oᵀ) + 2·(o·h')·1 − o·h'ᵀ − h'·oᵀ (parallel axes, exact for a body
+    whose centre of mass is not at o). Returns [[m·1, S(H)ᵀ], [S(H), I]] (S: the cross-product
+    matrix), as adam's spatial_inertia lays out m, m·c and the inertia about the origin.
+    """
+    m, h = body[0], body[1:4]
+    R, o = ca.DM(chain.tip_rotation), ca.DM(chain.tip_offset)
+    h_link = R @ h
+    J = R @ ca.SX(ca.blockcat(inertia_matrix(body[4:10]))) @ R.T
+    eye = ca.DM.eye(3)
+    inertia = (J + m * (ca.dot(o, o) * eye - o @ o.T) + 2.0 * ca.dot(o, h_link) * eye
+               - o @ h_link.T - h_link @ o.T)
+    first = m * o + h_link
+    skew = ca.vertcat(ca.horzcat(0.0, -first[2], first[1]),
+                      ca.horzcat(first[2], 0.0, -first[0]),
+                      ca.horzcat(-first[1], first[0], 0.0))
+    return ca.blockcat([[m * eye, skew.T], [skew, inertia]])
 
 
 def spd_solve(A, b):
@@ -283,6 +312,11 @@ class NumericArm:
     def gravity(self, q, p):
         """g(q) [N·m]."""
         return self._call('gravity', q, p)
+
+    def gravities(self, qs, p):
+        """g(q) (k × n) [N·m] at link angles qs (k × n), one mapped call."""
+        qs = np.asarray(qs, dtype=float)
+        return np.asarray(self._mapped('gravity', len(qs))(qs.T, p).full()).T
 
     def inverse_dynamics(self, q, dq, ddq, p):
         """S = M·q̈ + c + g [N·m]."""

@@ -29,6 +29,7 @@ from fjr_sim.schema import (
     number,
     numbers,
     optional,
+    per_axis,
     per_joint,
     text,
     validate_fields,
@@ -66,14 +67,22 @@ class Robot:
                          **NON_NEGATIVE)
     m_ee: float = optional('planar arm: end-effector point mass at the tip, without payload '
                            '[kg]', **NON_NEGATIVE)
-    payload_gyration: float = number(
-        "payload's radius of gyration about the tip: its inertia is payload·ρ² [m]", 0.0,
+    payload_com: tuple = numbers("payload's centre of mass in tip_frame (x, y, z) [m]",
+                                 (0.0, 0.0, 0.0), min_length=3)
+    payload_gyration: object = per_axis(
+        "payload's radii of gyration about its centre of mass along tip_frame's x, y, z axes, "
+        'one for all three or three: its inertia there is payload·diag(r²) [m]', 0.0,
         **NON_NEGATIVE)
 
     def __post_init__(self):
         validate_fields(self, 'robot')
-        if len(self.gravity) != 3:
-            raise ConfigError(f'robot.gravity needs 3 values (x, y, z), got {len(self.gravity)}')
+        for name in ('gravity', 'payload_com'):
+            if len(getattr(self, name)) != 3:
+                raise ConfigError(f'robot.{name} needs 3 values (x, y, z), got '
+                                  f'{len(getattr(self, name))}')
+        if isinstance(self.payload_gyration, tuple) and len(self.payload_gyration) != 3:
+            raise ConfigError(f'robot.payload_gyration has {len(self.payload_gyration)} values; '
+                              'give one radius for all three axes, or three (x, y, z) [m]')
         given = [k for k in PLANAR_KEYS if getattr(self, k) is not None]
         if self.urdf:
             if given:

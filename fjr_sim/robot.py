@@ -14,6 +14,7 @@ import numpy as np
 
 from fjr_sim.arm import numeric_arm, parameter_vector, symbolic_arm
 from fjr_sim.params import ConfigError, joint_values
+from fjr_sim.payload import body_parameters
 from fjr_sim.urdf import UrdfError, chain_from_text, load_chain
 
 
@@ -70,8 +71,11 @@ def numeric(robot):
 def parameters(robot, payload, plant_error=None):
     """Parameter vector p (fjr_sim.arm.param_layout) of `robot` carrying `payload` [kg].
 
-    With `plant_error` (fjr_sim.params.PlantError): the true plant's, every uncertain value
-    scaled by 1 + its error. The end-effector mass m_ee of the planar arm sits at the tip.
+    The payload is the body of robot.payload_com and robot.payload_gyration (fjr_sim.payload),
+    its parameters `payload` times constants: p is affine in the payload, exactly. With
+    `plant_error` (fjr_sim.params.PlantError): the true plant's, every uncertain value scaled
+    by 1 + its error (the payload body is known exactly). The end-effector mass m_ee of the
+    planar arm is a point at the tip.
     """
     if isinstance(payload, bool) or not isinstance(payload, (int, float)) or not (
             math.isfinite(payload) and payload >= 0.0):
@@ -84,8 +88,8 @@ def parameters(robot, payload, plant_error=None):
         K = K * plant_error.scales('K', n)
         Jr = Jr * plant_error.scales('Jr', n)
         scales = {name: plant_error.scales(name, n) for name in ('mass', 'com', 'inertia')}
-    m_tip = (robot.m_ee or 0.0) + payload
-    return parameter_vector(n, m_tip, payload * robot.payload_gyration ** 2, K, Jr, **scales)
+    return parameter_vector(n, robot.m_ee or 0.0, body_parameters(robot, payload), K, Jr,
+                            **scales)
 
 
 def motor_vector(motor, n):

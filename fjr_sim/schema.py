@@ -131,6 +131,14 @@ def per_joint(doc, default=MISSING, lo=-math.inf, hi=math.inf, lo_open=False, hi
     return field(default=default, metadata=meta)
 
 
+def per_axis(doc, default=MISSING, lo=-math.inf, hi=math.inf, lo_open=False, hi_open=False):
+    """A field with one value for the three axes x, y, z, or a list of three (its class checks).
+
+    Validated, and declared as a ROS parameter, as a per_joint field: a number or a list.
+    """
+    return per_joint(doc, default, lo, hi, lo_open, hi_open)
+
+
 def optional(doc, lo=-math.inf, hi=math.inf, lo_open=False, hi_open=False):
     """A numeric field that may be left out (None)."""
     meta = {'doc': doc, 'kind': 'float', 'optional': True, 'range': (lo, hi, lo_open, hi_open)}

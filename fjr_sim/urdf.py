@@ -49,6 +49,7 @@ class Chain:
     tip_frame: str  # link that follows the path and carries the payload
     tip_link: str  # child link of the last actuated joint (fixed children are lumped into it)
     tip_offset: tuple  # tip_frame origin in tip_link's frame [m]
+    tip_rotation: tuple  # tip_frame's axes in tip_link's frame: rotation matrix, rows (3 × 3)
     axes: tuple  # unit axis of each actuated joint, in its joint frame
 
     @property
@@ -116,6 +117,7 @@ def chain_from_text(text, tip_frame, source='<text>'):
     return Chain(text=text, name=robot.get('name', ''), joints=tuple(j['name'] for j in actuated),
                  links=tuple(j['child'] for j in actuated), base_link=base, tip_frame=tip_frame,
                  tip_link=actuated[-1]['child'], tip_offset=tuple(float(x) for x in offset[:3, 3]),
+                 tip_rotation=tuple(tuple(float(x) for x in row) for row in offset[:3, :3]),
                  axes=tuple(j['axis'] for j in actuated))
 
 

@@ -16,6 +16,7 @@ import yaml
 from fjr_controller.spec import ControllerSpec
 from fjr_dlcc.spec import StudySpec
 import fjr_sim
+from fjr_sim.arm import param_layout
 from fjr_sim.params import (
     Config,
     ConfigError,
@@ -46,7 +47,10 @@ INVALID = {
         'l1': [0.0, -1.0], 'l2': [0.0, -1.0], 'm1': [-1.0], 'm2': [-0.1],
         'lc1': [-0.1, 1.01], 'lc2': [-0.1, 1.5], 'I1': [-1.0], 'I2': [-1e-3], 'm_ee': [-0.5],
         'Jr': [0.0, -3.0, (3.0, 0.0), ()], 'K': [0.0, -20.0, (20.0, -1.0)],
-        'payload_gyration': [-0.01],
+        'payload_gyration': [-0.01, (0.1, -0.01, 0.1), (0.1, 0.1), (0.1, 0.1, 0.1, 0.1), (NAN,),
+                             INF, ()],
+        'payload_com': [(NAN, 0.0, 0.0), (0.0, INF, 0.0), (0.1, 0.0), (0.0, 0.0, 0.0, 0.0),
+                        ('a',)],
         # A URDF together with the planar arm's l1 … m_ee; an empty frame; gravity not 3-D.
         'urdf': ['arm.urdf'], 'tip_frame': [5], 'gravity': [(0.0, 0.0), (NAN, 0.0, 0.0)],
     },
@@ -143,7 +147,8 @@ def test_a_per_joint_list_of_the_wrong_length_is_refused_naming_it(paper_config,
     robot = replace(paper_config.robot, K=values)
     with pytest.raises(ConfigError, match=rf'robot\.K has {len(values)} values; the arm has 2'):
         parameters(robot, 0.0)
-    assert tuple(parameters(replace(paper_config.robot, K=(20.0, 30.0)), 0.0)[2:4]) == (20.0, 30.0)
+    p = parameters(replace(paper_config.robot, K=(20.0, 30.0)), 0.0)
+    assert tuple(p[param_layout(2)['K']]) == (20.0, 30.0)
 
 
 def test_valid_values_are_accepted(paper_config):

@@ -50,8 +50,10 @@ def test_true_parameters_scale_each_uncertain_value(paper_config):
     robot = replace(paper_config.robot, payload_gyration=0.05)
     payload = 0.4
     p = parameters(robot, payload, PlantError(**ERRORS))
-    assert_allclose(p, [payload, payload * 0.05 ** 2, 1.1 * 20.0, 0.8 * 20.0, 0.95 * 3.0,
-                        0.95 * 3.0, 1.2, 0.9, 1.03, 0.98, 1.5, 0.7], rtol=1e-15, atol=0.0)
+    j = payload * 0.05 ** 2  # the payload body: m, m·c = 0, m·J = m·ρ²·1 (fjr_sim.payload)
+    assert_allclose(p, [0.0, payload, 0.0, 0.0, 0.0, j, j, j, 0.0, 0.0, 0.0, 1.1 * 20.0,
+                        0.8 * 20.0, 0.95 * 3.0, 0.95 * 3.0, 1.2, 0.9, 1.03, 0.98, 1.5, 0.7],
+                    rtol=1e-15, atol=0.0)
     assert np.array_equal(parameters(robot, payload, PlantError()), parameters(robot, payload))
     arm = numeric(robot)
     hand = ArmModel(hand_true_robot(robot, ERRORS), payload)

@@ -1,9 +1,10 @@
 """Reference rigid-link dynamics of a URDF arm from Pinocchio 4.1 (PyPI `pin`).
 
-The payload is a body at the origin of `tip_frame` with mass mp [kg] and isotropic inertia
-mp·ρ²·I₃ about that point [kg·m²], added to the inertia of the joint that carries the frame
-(Pinocchio lumps fixed-joint links into it, as fjr's model does). Vectors are in the order of
-`joints` [rad, rad/s, N·m]; gravity [m/s²] is in the base frame.
+The payload is a body fixed to `tip_frame` with mass mp [kg], its centre of mass at `com` [m]
+in that frame and the inertia mp·diag(ρ²) [kg·m²] about it along the frame's axes (ρ one radius
+of gyration or three), added to the inertia of the joint that carries the frame (Pinocchio
+lumps fixed-joint links into it, as fjr's model does) by Pinocchio's own Inertia and SE3.act.
+Vectors are in the order of `joints` [rad, rad/s, N·m]; gravity [m/s²] is in the base frame.
 """
 
 import numpy as np
@@ -13,7 +14,8 @@ import pinocchio as pin
 class PinocchioArm:
     """Pinocchio model (constant) and data (workspace) of a URDF arm with a tip payload."""
 
-    def __init__(self, urdf, joints, tip_frame, gravity, payload=0.0, gyration=0.0):
+    def __init__(self, urdf, joints, tip_frame, gravity, payload=0.0, gyration=0.0,
+                 com=(0.0, 0.0, 0.0)):
         model = pin.buildModelFromUrdf(str(urdf))
         names = tuple(model.names[i] for i in range(1, model.njoints))
         n = len(joints)
@@ -27,7 +29,8 @@ class PinocchioArm:
         frame = model.frames[self.tip_id]
         self.tip_joint = frame.parentJoint  # index in model.joints (0 is the universe)
         self.tip_placement = frame.placement  # tip_frame in that joint's frame
-        body = pin.Inertia(payload, np.zeros(3), payload * gyration ** 2 * np.eye(3))
+        radii = np.broadcast_to(np.asarray(gyration, dtype=float), (3,))
+        body = pin.Inertia(payload, np.asarray(com, dtype=float), payload * np.diag(radii ** 2))
         model.inertias[self.tip_joint] = (model.inertias[self.tip_joint]
                                           + self.tip_placement.act(body))
         self.model, self.data = model, model.createData()
