@@ -27,7 +27,8 @@ from fjr_sim import files
 TRIALS, DRAWS = 'trials', 'draws'
 # What a study writes at the top of its folder; --fresh removes exactly these (and the folders).
 OUTPUT_PATTERNS = ('summary.json', 'report.md', '*.png', 'sweep.json', 'sweep.md', 'poles_*',
-                   'optimal_poles.json', 'optimal_poles.md', 'duration.json', 'duration.md')
+                   'optimal_poles.json', 'optimal_poles.md', 'duration.json', 'duration.md',
+                   'payload_diagram.json', 'payload_diagram.md')
 # What only fjr writes: a folder holding one of these without study.yaml is an older fjr's.
 FJR_OUTPUTS = ('summary.json', TRIALS, DRAWS)
 START_OVER = ('rerun with --fresh (the dlcc node: fresh:=true) to remove them and start over, '

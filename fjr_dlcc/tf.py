@@ -5,7 +5,7 @@ and one for the tip frame, each the frame's pose in the base link (header.frame_
 root link): a tree of depth one from the base to every link, which Foxglove's 3D panel and
 RViz's RobotModel (given /robot_description) draw. The poses are the forward kinematics of the
 link angles q1..qn, a CasADi Function over fjr_sim.arm.SymbolicArm.poses; the tip frame's pose
-is its link's, moved by the tip origin (the URDF's fixed tip joint, taken without rotation).
+is its link's, moved and turned by the URDF's fixed joints from that link to the tip frame.
 The messages are encoded by fjr_dlcc.cdr (the wheels have no tf2_msgs; the recorder writes the
 type's definition text into the bag).
 """
@@ -25,7 +25,7 @@ def _poses_function(robot):
     chain = arm.chain
     q = arm.sym['q']
     tip = arm.poses[chain.tip_link] @ ca.vertcat(
-        ca.horzcat(ca.SX.eye(3), ca.DM(chain.tip_offset)), ca.DM([[0, 0, 0, 1]]))
+        ca.horzcat(ca.DM(chain.tip_rotation), ca.DM(chain.tip_offset)), ca.DM([[0, 0, 0, 1]]))
     frames = (*chain.links, chain.tip_frame)
     poses = [arm.poses[link] for link in chain.links] + [tip]
     return frames, ca.Function('link_poses', [q], [ca.vertcat(*[ca.reshape(p, 16, 1)

@@ -1,9 +1,10 @@
 """One trial's recording over ROS: a rosbag2 folder of what the supervisor captured (pure).
 
 The bag holds the messages as they flowed (serialized), what the supervisor derived from the
-evaluated trial (the tip, the desired tip, /tf of every true state, the markers), the URDF, the
-plant's end-of-trial status and the supervisor's verdict status, and in custom_data what
-reproduces the trial (fjr_dlcc.recorder writes it crash-safely).
+evaluated trial (the tip, the desired tip, /tf of every true state, the markers of the path,
+the tip and the payload body), the URDF, the plant's end-of-trial status and the supervisor's
+verdict status, and in custom_data what reproduces the trial (fjr_dlcc.recorder writes it
+crash-safely).
 """
 
 import json
@@ -31,7 +32,7 @@ from fjr_dlcc.cdr import (
 from fjr_dlcc.recorder import BagWriter, QosProfile
 from fjr_dlcc.tf import encode_tf, frames, link_poses
 from fjr_sim import __version__, protocol
-from fjr_sim.markers import DESIRED_PATH, TIP
+from fjr_sim.markers import DESIRED_PATH, TIP, payload_markers
 from fjr_sim.params import UNCERTAIN
 from fjr_sim.params_yaml import dump_yaml
 from fjr_sim.topics import (
@@ -39,6 +40,7 @@ from fjr_sim.topics import (
     COMMAND_TOPIC,
     DIAGNOSTICS_TOPIC,
     PATH_MARKERS_TOPIC,
+    PAYLOAD_MARKERS_TOPIC,
     ROBOT_DESCRIPTION_TOPIC,
     STATE_TOPIC,
     TF_TOPIC,
@@ -59,10 +61,11 @@ TOPICS = {
     ROBOT_DESCRIPTION_TOPIC: STRING,  # the URDF, once, at t = 0
     PATH_MARKERS_TOPIC: MARKER_ARRAY,  # the desired tip path, once, at t = 0
     TIP_MARKERS_TOPIC: MARKER_ARRAY,  # the true tip at each recorded /clock, as the plant's
+    PAYLOAD_MARKERS_TOPIC: MARKER_ARRAY,  # the payload body in the tip frame, once, at t = 0
 }
 # As the plant offers /robot_description (robot_state_publisher's QoS): the last one kept.
 LATCHED_QOS = QosProfile(depth=1, durability='transient_local')
-LATCHED_TOPICS = (ROBOT_DESCRIPTION_TOPIC, PATH_MARKERS_TOPIC)
+LATCHED_TOPICS = (ROBOT_DESCRIPTION_TOPIC, PATH_MARKERS_TOPIC, PAYLOAD_MARKERS_TOPIC)
 
 
 class Recorded(NamedTuple):
@@ -143,6 +146,9 @@ def write_trial(path, recorded, custom, outcome, status, deferred):
         bag.write(ROBOT_DESCRIPTION_TOPIC, encode_string(setup.chain.text), 0)
         bag.write(PATH_MARKERS_TOPIC, encode_marker_array(
             0, base, [(DESIRED_PATH, (0.0, 0.0, 0.0), setup.reference.tips.tolist())]), 0)
+        bag.write(PAYLOAD_MARKERS_TOPIC, encode_marker_array(
+            0, setup.chain.tip_frame, [(style, com, ()) for style, com in
+                                       payload_markers(config.robot)]), 0)
         for k, raw in enumerate(recorded.states):
             bag.write(STATE_TOPIC, raw, k * period)
         for k, raw in enumerate(recorded.true_states if truth else ()):

@@ -6,11 +6,13 @@ the sensors give it (`sensing.*`: delayed, noisy, quantized), the true state on
 `/fjr/true_joint_states` (unless the sensing is exact: then /joint_states is the true state),
 `/clock` (sim time, every `clock_steps` control periods and at a trial's last state), when a
 trial ends `/diagnostics`, the URDF on `/robot_description` (std_msgs/String, transient local),
-and for RViz and Foxglove (visualization_msgs/MarkerArray in the URDF's base link,
-fjr_sim.markers) the desired tip path on `/fjr/markers/desired_path` (a LINE_STRIP of every
-control sample, at each reset, transient local) and the true tip on `/fjr/markers/tip` (a
-SPHERE, with each /clock); takes `[tau1 … taun]` [N·m] from `/effort_controller/commands`.
-The arm it simulates is `robot.*` with `plant_error.*` applied.
+and for RViz and Foxglove (visualization_msgs/MarkerArray, fjr_sim.markers) the desired tip
+path on `/fjr/markers/desired_path` (a LINE_STRIP of every control sample in the URDF's base
+link, at each reset, transient local), the true tip on `/fjr/markers/tip` (a SPHERE in the base
+link, with each /clock) and the payload body on `/fjr/markers/payload` (its centre of mass and
+ellipsoid of gyration in the tip frame, at each reset, transient local); takes
+`[tau1 … taun]` [N·m] from `/effort_controller/commands`. The arm it simulates is `robot.*`
+with `plant_error.*` applied.
 
 Lockstep (default): `~/start` publishes the state at t = 0; each valid command answering the last
 state is held, clipped to the motor band, over one control period and the next state published,
@@ -67,7 +69,7 @@ from fjr_sim import protocol
 from fjr_sim import robot as robots
 from fjr_sim.arm import param_layout
 from fjr_sim.clock import sample_count
-from fjr_sim.markers import DESIRED_PATH, TIP
+from fjr_sim.markers import DESIRED_PATH, TIP, payload_markers
 from fjr_sim.params import ConfigError
 from fjr_sim.path import PathError
 from fjr_sim.plant import Plant, divergence_reason
@@ -77,6 +79,7 @@ from fjr_sim.topics import (
     COMMAND_TOPIC,
     DIAGNOSTICS_TOPIC,
     PATH_MARKERS_TOPIC,
+    PAYLOAD_MARKERS_TOPIC,
     ROBOT_DESCRIPTION_TOPIC,
     STATE_TOPIC,
     TIP_MARKERS_TOPIC,
@@ -138,6 +141,8 @@ class PlantNode(Node):
         self._description = None
         self._path_markers_pub = self.create_publisher(MarkerArray, PATH_MARKERS_TOPIC, LATCHED)
         self._tip_markers_pub = self.create_publisher(MarkerArray, TIP_MARKERS_TOPIC, RELIABLE)
+        self._payload_markers_pub = self.create_publisher(MarkerArray, PAYLOAD_MARKERS_TOPIC,
+                                                          LATCHED)
         self._tip_marker = marker(TIP)
         self._loop = SubscriptionLoop(self)
         self._command_sub = self._loop.subscribe(Float64MultiArray, COMMAND_TOPIC,
@@ -235,6 +240,12 @@ class PlantNode(Node):
         path = marker(DESIRED_PATH, chain.base_link)
         path.points = [Point(x=x, y=y, z=z) for x, y, z in tips.tolist()]
         self._path_markers_pub.publish(MarkerArray(markers=[path]))
+        payload = []
+        for style, com in payload_markers(sections['robot']):
+            m = marker(style, chain.tip_frame)
+            m.pose.position.x, m.pose.position.y, m.pose.position.z = com
+            payload.append(m)
+        self._payload_markers_pub.publish(MarkerArray(markers=payload))
         self._tip_marker.header.frame_id = chain.base_link
         self._tip = robots.numeric(sections['robot']).tip  # forward kinematics [m] of q [rad]
         # Exact sensing: /joint_states is the true state; a second copy would cost each step.

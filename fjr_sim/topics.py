@@ -7,7 +7,8 @@ CLOCK_TOPIC = '/clock'
 DIAGNOSTICS_TOPIC = '/diagnostics'
 ROBOT_DESCRIPTION_TOPIC = '/robot_description'  # the URDF text (transient local)
 TF_TOPIC = '/tf'  # link poses (recorded in bags; tf2_msgs is not in the wheels)
-# visualization_msgs/MarkerArray in the base link (fjr_sim.markers). Two topics: a latched one
-# keeps only its last message, which would be a tip marker if both shared a topic.
+# visualization_msgs/MarkerArray (fjr_sim.markers), a topic each: a latched one keeps only its
+# last message, which would be a tip marker if they shared a topic.
 PATH_MARKERS_TOPIC = '/fjr/markers/desired_path'  # the desired tip path, per trial, latched
 TIP_MARKERS_TOPIC = '/fjr/markers/tip'  # the true tip, every clock_steps control periods
+PAYLOAD_MARKERS_TOPIC = '/fjr/markers/payload'  # the payload body in the tip frame, latched

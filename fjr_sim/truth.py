@@ -1,8 +1,9 @@
 """The true plant against the controller's model: `robot` is the model, `plant_error` the truth.
 
 A parameter of fjr_sim.params.UNCERTAIN is (1 + plant_error.p) times the model's in the true
-plant (fjr_sim.robot.parameters); the kinematics, the end-effector mass and the payload's
-radius of gyration are known exactly.
+plant (fjr_sim.robot.parameters); the kinematics, the end-effector mass and the payload body
+(robot.payload_com and robot.payload_gyration, fjr_sim.payload) are known exactly: every
+draw carries the same body, the mass its search tries.
 """
 
 from dataclasses import replace
