@@ -82,7 +82,7 @@ def offsets(text, option):
     try:
         values = [float(v) for v in text.split(',')]
     except ValueError:
-        raise ConfigError(f'{option} {text!r}: give LO,HI,COUNT [m, m, -] or one offset [m]'
+        raise ConfigError(f'{option} {text}: give LO,HI,COUNT [m, m, -] or one offset [m]'
                           ) from None
     if not all(math.isfinite(v) for v in values):
         raise ConfigError(f'{option} {text}: the offsets must be finite')
