@@ -5,27 +5,36 @@ tip frame's SE3) for M, g and s at seeded states, |a − b| ≤ 1e-12·(1 + |b|)
 and on a URDF whose tip frame is turned; the sympy Lagrangian of the planar chain with the body
 (test/reference/sympy_planar.py) for s, ṡ, s̈ (1e-12) and for a link_fl trial's torques replayed
 by numpy RK4 (1e-9 rad, rad/s, as test_any_arm's replay without a body); the parameter vector
-against its own definition, exactly (p(m) = p(0) + m·(p(1) − p(0)) bit for bit).
+against its own definition, exactly (p(m) = p(0) + m·(p(1) − p(0)) bit for bit); a recording's
+payload markers against the config and its /tf tip frame against Pinocchio's frame pose.
 """
 
+from contextlib import nullcontext
 from dataclasses import replace
 import math
 import xml.etree.ElementTree as ET
 
 from conftest import REPO
 import numpy as np
+import pinocchio as pin
 import pytest
 from reference.pinocchio_arm import PinocchioArm
 from reference.presets import make_urdfs
 from reference.sympy_planar import PlanarLinks, planar_model, replay
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_typestore
 
 from fjr_controller.trial import evaluate_samples, setup_trial, simulate_fast
+from fjr_dlcc.cdr import OK, DiagnosticStatus, encode_clock, encode_joint_state
 from fjr_dlcc.study import method_config
+from fjr_dlcc.trial_bag import Recorded, write_trial
 from fjr_sim import robot as robots
 from fjr_sim.arm import param_layout
 from fjr_sim.markers import PAYLOAD_COM, PAYLOAD_GYRATION, payload_markers
 from fjr_sim.params import ConfigError, PlantError, config_from_dict, load_config
 from fjr_sim.payload import unit_body
+from fjr_sim.state import joint_state_names
+from fjr_sim.topics import PAYLOAD_MARKERS_TOPIC, TF_TOPIC
 
 PRESETS = ('paper_urdf.yaml', 'planar3_vertical.yaml', 'puma560.yaml')
 COM = (0.12, -0.05, 0.08)  # [m] in the tip frame
@@ -174,3 +183,49 @@ def test_the_payload_markers_are_the_body(paper_config):
     assert ellipsoid.ns == PAYLOAD_GYRATION.ns and ellipsoid.id == PAYLOAD_GYRATION.id
     assert ellipsoid.scale == tuple(2.0 * r for r in RADII)
     assert payload_markers(paper_config.robot) == [(PAYLOAD_COM, (0.0, 0.0, 0.0))]
+
+
+def test_a_recording_holds_the_payload_in_the_tip_frame(tmp_path):
+    """The bag's payload markers are the body in tip_frame; /tf turns that frame as the URDF does.
+
+    Reference: Pinocchio's pose of the (turned) tip frame at the recorded link angles (1e-12),
+    the config's payload_com and 2·payload_gyration for the markers (exact).
+    """
+    config = preset('planar3_vertical.yaml')
+    config = replace(config, robot=replace(config.robot, urdf=str(turned_tip(tmp_path))),
+                     path=replace(config.path, duration=0.02))
+    setup = setup_trial(method_config(config, 'link_fl'), 0.3)
+    states, commands, reason, measured = simulate_fast(setup)
+    trial = evaluate_samples(setup, states, commands, reason, measured)
+    period, n = setup.period_ns, setup.chain.n
+    names = joint_state_names(setup.chain.joints)
+    raw = [encode_joint_state(k * period, names, x[:2 * n], x[2 * n:], (0.0,) * (2 * n))
+           for k, x in enumerate(states)]
+    recorded = Recorded(setup, raw, [], [], [encode_clock(0)], [], trial)
+    status = DiagnosticStatus(OK, 'fjr/dlcc: trial verdict', 'pass', 'fjr_dlcc')
+    write_trial(tmp_path / 'bag', recorded, {'method': 'link_fl'}, {'outcome': 'pass'}, status,
+                nullcontext)
+    store = get_typestore(Stores.ROS2_JAZZY)
+    got = {PAYLOAD_MARKERS_TOPIC: [], TF_TOPIC: []}
+    with Reader(tmp_path / 'bag') as reader:
+        wanted = [c for c in reader.connections if c.topic in got]
+        for connection, log_ns, data in reader.messages(connections=wanted):
+            got[connection.topic].append((log_ns, store.deserialize_cdr(data, connection.msgtype)))
+    ((log_ns, array),) = got[PAYLOAD_MARKERS_TOPIC]
+    com, ellipsoid = array.markers
+    assert log_ns == 0 and {m.header.frame_id for m in array.markers} == {'tip'}
+    for m in (com, ellipsoid):
+        assert (m.pose.position.x, m.pose.position.y, m.pose.position.z) == COM
+        assert m.pose.orientation.w == 1.0
+    assert (ellipsoid.scale.x, ellipsoid.scale.y, ellipsoid.scale.z) == tuple(2 * r for r in RADII)
+    ref = PinocchioArm(config.robot.urdf, setup.chain.joints, 'tip', config.robot.gravity)
+    for log_ns, tf in got[TF_TOPIC][::5]:
+        (tip,) = [t for t in tf.transforms if t.child_frame_id == 'tip']
+        q = states[log_ns // period][:n]
+        pin.framesForwardKinematics(ref.model, ref.data, q)
+        pose = ref.data.oMf[ref.tip_id]
+        r = tip.transform.rotation
+        turned = pin.Quaternion(r.w, r.x, r.y, r.z).toRotationMatrix()
+        close(turned, pose.rotation)
+        t = tip.transform.translation
+        close([t.x, t.y, t.z], pose.translation)
