@@ -73,9 +73,14 @@ def _contour_panel(ax, diagram, method):
         ax.annotate(kg(entry['search_dlcc_kg'], 2), (point['radial_m'] * MM,
                                                      point['axial_m'] * MM),
                     textcoords='offset points', xytext=(4, 3), fontsize=6)
+    for values, limits in ((radial, ax.set_xlim), (axial, ax.set_ylim)):
+        pad = 0.08 * float(np.ptp(values))  # room for the edge points' markers and labels
+        limits(float(values.min()) - pad, float(values.max()) + pad)
     ax.set_xlabel(f"radial offset along {diagram['tip_frame']} {grid['radial_axis']} [mm]")
     ax.set_ylabel(f"axial offset along {diagram['tip_frame']} {grid['axial_axis']} [mm]")
-    ax.set_title(f'{method}: DLCC contours [kg] (static: dashed)', fontsize=9)
+    static_note = ('static capacity dashed' if static_levels is not None else
+                   'no static limit' if np.all(np.isnan(static)) else 'static capacity uniform')
+    ax.set_title(f'{method}: DLCC contours [kg] ({static_note})', fontsize=9)
     ax.grid(alpha=0.3)
 
 

@@ -1,17 +1,20 @@
 """A 3-joint arm over ROS 2: config/planar3_vertical.yaml, plant and controller as processes.
 
-One lockstep trial of the vertical 3-joint arm (URDF robot, gravity, joint path) over the
+One lockstep trial of the vertical 3-joint arm (URDF robot, gravity, joint path) carrying an
+offset payload body (robot.payload_com, three radii of robot.payload_gyration) over the
 colcon-installed plant and controller, shortened to 0.3 s of its path by an override of
 path.duration. References: the pure reference loop fjr_controller.trial.simulate and the
 compiled engine's fjr_controller.trial.simulate_fast of the same setup in this process,
 compared bit for bit (states, commands, stamps). Also: /robot_description carries the URDF
 text and /fjr/markers/desired_path every sample of the controller's desired tip path
 (fjr_controller.reference.path_reference, exactly), both transient local: a late subscriber
-gets them; /fjr/markers/tip holds the forward kinematics (fjr_sim.arm.NumericArm.tip) of the
+gets them, and so do the payload body's markers in the tip frame (fjr_sim.markers.payload_markers,
+exactly); /fjr/markers/tip holds the forward kinematics (fjr_sim.arm.NumericArm.tip) of the
 published state at every /clock step, to 1e-12 m; and a relative robot.urdf is resolved
 against the node's current directory, with an error naming both when the file is not there.
 """
 
+from dataclasses import replace
 from pathlib import Path
 import shutil
 import time
@@ -27,22 +30,31 @@ import yaml
 from fjr_controller.reference import path_reference
 from fjr_controller.trial import setup_trial, simulate, simulate_fast
 from fjr_sim import robot as robots
-from fjr_sim.markers import DESIRED_PATH, TIP
+from fjr_sim.markers import DESIRED_PATH, TIP, payload_markers
 from fjr_sim.node import CLOCK_STEPS_DEFAULT
 from fjr_sim.params import load_config
 from fjr_sim.state import joint_indices, joint_state_names, state_from_joints
-from fjr_sim.topics import COMMAND_TOPIC, PATH_MARKERS_TOPIC, TIP_MARKERS_TOPIC
+from fjr_sim.topics import (
+    COMMAND_TOPIC,
+    PATH_MARKERS_TOPIC,
+    PAYLOAD_MARKERS_TOPIC,
+    TIP_MARKERS_TOPIC,
+)
 
 PLANAR3 = REPO / 'config' / 'planar3_vertical.yaml'
 URDF = REPO / 'config' / 'planar3_vertical.urdf'
 DURATION_S = 0.3  # of the path's 5 s: 300 samples at 1 kHz
 TRIAL_TIMEOUT_S = 60.0
+PAYLOAD_COM = (0.12, -0.05, 0.03)  # [m] in the tip frame
+RADII = (0.03, 0.05, 0.07)  # [m]
 
 
 def short_config(folder):
-    """config/planar3_vertical.yaml with path.duration DURATION_S, and its URDF beside it."""
+    """config/planar3_vertical.yaml with path.duration DURATION_S and a payload body, its URDF."""
     document = yaml.safe_load(PLANAR3.read_text())
-    document['/**']['ros__parameters']['path']['duration'] = DURATION_S
+    parameters = document['/**']['ros__parameters']
+    parameters['path']['duration'] = DURATION_S
+    parameters['robot'].update(payload_com=list(PAYLOAD_COM), payload_gyration=list(RADII))
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / 'planar3_short.yaml'
     path.write_text(yaml.safe_dump(document, sort_keys=False))
@@ -61,6 +73,8 @@ def test_a_three_joint_trial_over_ros_equals_the_pure_loops(ros_nodes, ros_probe
     params = short_config(ros_nodes.directory)
     config = load_config(params)
     setup = setup_trial(config, 0.5)
+    point = replace(config.robot, payload_com=(0.0, 0.0, 0.0), payload_gyration=0.0)
+    assert setup_trial(replace(config, robot=point), 0.5).x0 != setup.x0  # the body counts
     joints = setup.chain.joints
     assert joints == ('joint1', 'joint2', 'joint3')
     plant = ros_nodes.start('plant', 'payload:=0.5', params_file=params)
@@ -126,7 +140,7 @@ def test_a_three_joint_trial_over_ros_equals_the_pure_loops(ros_nodes, ros_probe
 
 
 def test_robot_description_and_the_desired_path_are_latched(ros_nodes, ros_probe):
-    """A subscriber that joins after the plant started still gets the URDF and the path.
+    """A subscriber that joins after the plant started still gets the URDF, path and payload.
 
     The path marker's points are the controller's desired tips at every control sample, exactly.
     """
@@ -151,6 +165,17 @@ def test_robot_description_and_the_desired_path_are_latched(ros_nodes, ros_probe
         DESIRED_PATH.ns, DESIRED_PATH.id, Marker.LINE_STRIP, 'base_link')
     assert len(m.points) == len(tips) == 301  # 0.3 s at 1 kHz, both ends
     assert [(p.x, p.y, p.z) for p in m.points] == rows(tips)
+    bodies = []
+    ros_probe.node.create_subscription(MarkerArray, PAYLOAD_MARKERS_TOPIC, bodies.append, latched)
+    assert ros_probe.spin_until(lambda: bodies, 30), f'no {PAYLOAD_MARKERS_TOPIC}'
+    assert config.robot.payload_com == PAYLOAD_COM and config.robot.payload_gyration == RADII
+    expected = payload_markers(config.robot)
+    assert len(bodies[0].markers) == len(expected) == 2
+    for m, (style, com) in zip(bodies[0].markers, expected):
+        assert (m.ns, m.id, m.type, m.header.frame_id) == (style.ns, style.id, Marker.SPHERE,
+                                                           'tip')
+        assert (m.pose.position.x, m.pose.position.y, m.pose.position.z) == com
+        assert (m.scale.x, m.scale.y, m.scale.z) == style.scale
 
 
 def test_a_relative_urdf_that_is_not_there_is_refused_naming_where_it_looked(ros_nodes):

@@ -4,7 +4,7 @@ References: roboticstoolbox-python 1.5's Robot.payload_capacity (its own URDF re
 gravity load and geometric Jacobian; a test-only dependency, pinned in requirements.txt): per
 pose and joint the multiple of the payload's wrench that reaches the stall torque after the
 arm's own gravity load, with the wrench of 1 kg at the centre of mass (force m·g at the tip
-frame and its moment (R·c) × m·g), relative 1e-9 (the worst seen is 2e-15); and the elastic
+frame and its moment (R·c) × m·g), relative 1e-9 (the worst seen is 4.4e-13); and the elastic
 plant's own derivative: at the binding pose with the static capacity on board, the state
 θ = q + g/K at rest is an equilibrium (ẋ = 0 to 1e-12) under τ = g(q) with the binding joint
 at its stall torque.
