@@ -122,9 +122,9 @@ def plot_diagram(diagram, path):
         (_contour_panel if contour else _line_panel)(ax, diagram, method)
     for ax in list(axes.flat)[len(methods):]:
         ax.set_visible(False)
-    fig.suptitle(f'load diagram: DLCC against the payload centre of mass ({BINDING_NOTE})',
+    fig.suptitle(f'load diagram: DLCC against the payload centre of mass\n{BINDING_NOTE}',
                  fontsize=10)
-    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.95))
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.93 if rows == 1 else 0.95))
     return save(fig, path)
 
 
