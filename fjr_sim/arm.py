@@ -218,8 +218,8 @@ def payload_inertia(chain, body):
     `body` = [m, h = m·c, m·J] about the tip frame's origin in its axes (fjr_sim.payload). With
     R and o the tip frame's rotation and origin in tip_link: h' = R·h, J' = R·(m·J)·Rᵀ, and
     about tip_link's origin the first moment H = m·o + h' and the inertia
-    I = J' + m·(|o|²·1 − o·oᵀ) + 2·(o·h')·1 − o·h'ᵀ − h'·oᵀ (parallel axes, exact for a body
-    whose centre of mass is not at o). Returns [[m·1, S(H)ᵀ], [S(H), I]] (S: the cross-product
+    I = J' + m·(|o|²·1 − o·oᵀ) + 2·(o·h')·1 − o·h'ᵀ − h'·oᵀ (the parallel-axis shift from o,
+    with the first moment's terms: exact wherever the centre of mass is). Returns [[m·1, S(H)ᵀ], [S(H), I]] (S: the cross-product
     matrix), as adam's spatial_inertia lays out m, m·c and the inertia about the origin.
     """
     m, h = body[0], body[1:4]
