@@ -219,8 +219,9 @@ def payload_inertia(chain, body):
     R and o the tip frame's rotation and origin in tip_link: h' = R·h, J' = R·(m·J)·Rᵀ, and
     about tip_link's origin the first moment H = m·o + h' and the inertia
     I = J' + m·(|o|²·1 − o·oᵀ) + 2·(o·h')·1 − o·h'ᵀ − h'·oᵀ (the parallel-axis shift from o,
-    with the first moment's terms: exact wherever the centre of mass is). Returns [[m·1, S(H)ᵀ], [S(H), I]] (S: the cross-product
-    matrix), as adam's spatial_inertia lays out m, m·c and the inertia about the origin.
+    with the first moment's terms: exact wherever the centre of mass is). Returns
+    [[m·1, S(H)ᵀ], [S(H), I]] (S: the cross-product matrix), as adam's spatial_inertia lays out
+    m, m·c and the inertia about the origin.
     """
     m, h = body[0], body[1:4]
     R, o = ca.DM(chain.tip_rotation), ca.DM(chain.tip_offset)
