@@ -91,9 +91,9 @@ def measure(env, domain, seconds):
     env = dict(env, ROS_DOMAIN_ID=str(domain))
     common = ['--params-file', str(PAPER), '-p', 'use_sim_time:=false']
     arm = start('plant', [*common, '-p', 'mode:=free', '-p', 'command_timeout:=0.1'], env,
-                no_stdin=True)
+                no_stdin=True, realtime=True)
     controller = start('controller', [*common, '-p', 'reference:=hold', '-p', 'hardware:=true'],
-                       env, no_stdin=True)
+                       env, no_stdin=True, realtime=True)
     try:
         return timing_status(domain, seconds)
     finally:

@@ -64,6 +64,7 @@ from fjr_ros.status import ERROR, OK, status_array
 from fjr_sim import protocol
 from fjr_sim.params import ConfigError
 from fjr_sim.path import PathError
+from fjr_sim.realtime import make_realtime
 from fjr_sim.state import JointNameError, JointOrders, rotor_names, state_from_joints
 from fjr_sim.topics import COMMAND_TOPIC, DIAGNOSTICS_TOPIC, STATE_TOPIC
 
@@ -119,7 +120,7 @@ class ControllerNode(Node):
         self._clamped = 0
         self.create_timer(TIMING_S, self._on_timing_timer,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self._loop = SubscriptionLoop(self)
+        self._loop = SubscriptionLoop(self, self._realtime)
         self._state_sub = self._loop.subscribe(JointState, STATE_TOPIC, self._on_state, RELIABLE)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self._reported = {}  # status event -> monotonic time it was last published
@@ -127,6 +128,13 @@ class ControllerNode(Node):
         self._loop.start()
         self.get_logger().info(f'controller ready: {self._method}, gains {list(self._gains)}, '
                                f'commands tagged {self.tag}')
+
+    def _realtime(self):
+        """On a real arm, the state → command loop at a real-time priority (fjr_sim.realtime)."""
+        if self.get_parameter('hardware').value:
+            why_not = make_realtime()
+            if why_not:
+                self.get_logger().warning(f'the control loop: {why_not}')
 
     @property
     def tag(self):

@@ -91,9 +91,10 @@ def run(args, names, env, common, signalled):
                      f'payload:={args.payload!r}']
             if args.rest_pose:
                 plant += ['-p', f'rest_pose:={list(args.rest_pose)}']
-            named[start('plant', [*common, *plant], env, no_stdin=True)] = 'plant'
+            named[start('plant', [*common, *plant], env, no_stdin=True, realtime=True)] = 'plant'
         holding = ['-p', 'reference:=hold', '-p', 'hardware:=true']  # never moves on its own
-        named[start('controller', [*common, *holding], env, no_stdin=True)] = 'controller'
+        named[start('controller', [*common, *holding], env, no_stdin=True,
+                    realtime=True)] = 'controller'
         if signalled.signum is None:
             supervisor = start('dlcc_hardware', supervisor_args, env)
             named[supervisor] = 'dlcc_hardware'

@@ -34,9 +34,10 @@ class SubscriptionLoop:
 
     POLL_NS = 100_000_000  # longest wait before looking whether to stop [ns]
 
-    def __init__(self, node):
+    def __init__(self, node, on_start=None):
         self.lock = threading.Lock()
         self._node = node
+        self._on_start = on_start  # called first in the loop's thread (e.g. fjr_sim.realtime)
         self._group = _LoopOnly()
         self._entries = []
         self._stopping = threading.Event()
@@ -63,6 +64,8 @@ class SubscriptionLoop:
             self._thread = None
 
     def _serve(self):
+        if self._on_start is not None:
+            self._on_start()
         context = self._node.context
         entries = [(s.handle, s.handle.pointer, s.msg_type, s.raw, s.topic_name, callback)
                    for s, callback in self._entries]

@@ -80,6 +80,7 @@ from fjr_sim.markers import DESIRED_PATH, TIP, payload_markers
 from fjr_sim.params import ConfigError
 from fjr_sim.path import PathError
 from fjr_sim.plant import Plant, divergence_reason
+from fjr_sim.realtime import make_realtime
 from fjr_sim.state import joint_state_names, state_slices
 from fjr_sim.ticker import Ticker
 from fjr_sim.topics import (
@@ -289,7 +290,8 @@ class PlantNode(Node):
         self._free = FreeRun(self._plant, self._period_ns, self._steady0, hold.tolist(),
                              round(self._timeout * 1e9))
         self._on_tick()  # the state at rest, at once
-        self._ticker = Ticker(self._period_ns, self._on_tick, 'plant-arm')
+        self._ticker = Ticker(self._period_ns, self._on_tick, self._steady0, 'plant-arm',
+                              self._realtime)
         self._ticker.start()
 
     def _on_reset(self, request, response):
@@ -414,6 +416,12 @@ class PlantNode(Node):
             f'other publishers: {", ".join(sorted(self._foreign_names)) or "none seen"}',
             throttle_duration_sec=1.0)
         return False
+
+    def _realtime(self):
+        """The arm's thread at a real-time priority, where the system allows (fjr_sim.realtime)."""
+        why_not = make_realtime()
+        if why_not:
+            self.get_logger().warning(f'the emulated arm: {why_not}')
 
     def _on_tick(self):
         """Mode free: publish every state due by now; a runaway arm stops (it trips)."""

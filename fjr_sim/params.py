@@ -524,12 +524,23 @@ def _merge(base, overlay, section=None):
 
 
 def params_document(config):
-    """The Config as a ROS 2 parameters file's document, unset keys left out (as rcl wants)."""
-    def present(value):
-        if isinstance(value, dict):
-            return {k: present(v) for k, v in value.items() if v is not None}
-        return value
-    return {'/**': {'ros__parameters': present(config.to_dict())}}
+    """The Config as a ROS 2 parameters file's document, as rcl reads one.
+
+    Unset keys, and empty lists or mappings whose default is empty, are left out (rcl cannot
+    type an empty sequence, and reads an empty mapping as the parent of the keys after it): the
+    nodes declare them with the same empty defaults, so nothing changes.
+    """
+    def empty(value):
+        return value is None or (isinstance(value, (list, tuple, dict)) and not value)
+
+    def default(section, key):
+        f = SECTIONS[section].__dataclass_fields__[key]
+        return None if f.default is MISSING else f.default
+
+    return {'/**': {'ros__parameters': {
+        section: {k: v for k, v in values.items()
+                  if not (empty(v) and empty(default(section, k)))}
+        for section, values in config.to_dict().items()}}}
 
 
 def _parameters(path):

@@ -10,10 +10,16 @@ import time
 
 
 class Ticker:
-    """Calls `tick()` at every multiple of `period_ns` from `start()` until `stop()`."""
+    """Calls `tick()` at `start_ns` + every multiple of `period_ns` (monotonic) until `stop()`.
 
-    def __init__(self, period_ns, tick, name='ticker'):
+    Ticking on the emulated arm's own period boundaries, it publishes each state as soon as it
+    is due (not up to a period later).
+    """
+
+    def __init__(self, period_ns, tick, start_ns, name='ticker', on_start=None):
         self._period_ns, self._tick, self._name = period_ns, tick, name
+        self._start_ns = start_ns
+        self._on_start = on_start  # called first in the thread (e.g. fjr_sim.realtime)
         self._stopping = threading.Event()
         self._thread = None
 
@@ -31,13 +37,17 @@ class Ticker:
             thread.join()
 
     def _run(self):
-        deadline = time.monotonic_ns()
+        if self._on_start is not None:
+            self._on_start()
+        now = time.monotonic_ns()
+        deadline = now - (now - self._start_ns) % self._period_ns  # the last boundary
         while not self._stopping.is_set():
             deadline += self._period_ns
             wait = deadline - time.monotonic_ns()
             if wait > 0:
                 self._stopping.wait(wait / 1e9)
             elif -wait > 100 * self._period_ns:  # far behind: catch up in one tick
-                deadline = time.monotonic_ns()
+                now = time.monotonic_ns()
+                deadline = now - (now - self._start_ns) % self._period_ns
             if not self._stopping.is_set():
                 self._tick()
