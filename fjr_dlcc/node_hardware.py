@@ -62,7 +62,7 @@ from fjr_dlcc.signals import Interrupted, Interruption
 from fjr_dlcc.store import OutputFolderError, check_writable
 from fjr_dlcc.study import study_method
 from fjr_ros.calls import CallError, NodeCalls
-from fjr_ros.graph import publisher_names
+from fjr_ros.graph import UNNAMED, publisher_names
 from fjr_ros.loop import SubscriptionLoop
 from fjr_ros.main import ensure_localhost_discovery, log_discovery_range
 from fjr_ros.parameters import (
@@ -85,6 +85,7 @@ WATCH_S = 0.01  # how often a run is looked at [s]
 STATUS_S = 10.0  # wait for the controller's status after a reset [s]
 SETTLE_S = 0.5  # the arm after the stop, still recorded, before the hold [s]
 REST_S = 0.2  # the arm counts as at rest when it stays so this long [s]
+NAMED_S = 5.0  # wait for the graph to name a publisher's node [s]
 
 
 class InputError(ValueError):
@@ -92,7 +93,15 @@ class InputError(ValueError):
 
 
 class AbortedError(RuntimeError):
-    """A run was aborted (the controller holds the arm): its cause."""
+    """A run was aborted (the controller holds the arm): its cause.
+
+    `safety`: the arm could not follow the plan (its tip strayed beyond abort_tip_error), which
+    the payload decides: in a search that payload fails. Otherwise a fault.
+    """
+
+    def __init__(self, message, safety=False):
+        super().__init__(message)
+        self.safety = safety
 
 
 class HardwareSupervisor(Node):
@@ -264,8 +273,14 @@ class HardwareSupervisor(Node):
             self._check_signals()
             time.sleep(WATCH_S)
 
-    def _foreign_commands(self):
-        return [n for n in publisher_names(self, COMMAND_TOPIC) if n != self._controller]
+    def _foreign_commands(self, grace=0.0):
+        """Other publishers of the command topic (a new one's node waited for `grace` [s])."""
+        deadline = time.monotonic() + grace
+        while True:
+            others = [n for n in publisher_names(self, COMMAND_TOPIC) if n != self._controller]
+            if UNNAMED not in others or time.monotonic() >= deadline:
+                return others
+            time.sleep(WATCH_S)  # a node the graph does not name yet: ours, just started?
 
     # One run ----------------------------------------------------------------------------------
 
@@ -276,11 +291,11 @@ class HardwareSupervisor(Node):
         joints = setup.chain.joints
         rotors = tuple(self.value('rotor_joints') or rotor_names(joints))
         self.wait_for_states(joints, rotors)
-        foreign = self._foreign_commands()
+        foreign = self._foreign_commands(grace=NAMED_S)
         if foreign:
             raise InputError(f'{COMMAND_TOPIC} is also published by {", ".join(foreign)}: '
                              'stop it before a run')
-        plan, captured, aborted = None, Captured([], [], [], []), ''
+        plan, captured, aborted, safety = None, Captured([], [], [], []), '', False
         try:
             self.follow(config, payload, 'hold')
             q_start = self.at_rest(joints, rotors)
@@ -300,13 +315,14 @@ class HardwareSupervisor(Node):
             aborted = f'interrupted by {stop}'
             self.hold(config, payload)
         except (AbortedError, TrialError, CallError) as error:
-            aborted = str(error)
+            aborted, safety = str(error), getattr(error, 'safety', False)
             self.hold(config, payload)
         finally:
             self._stop_capture()
         if aborted:
             self.get_logger().error(f'run {index} aborted: {aborted}')
         summary = self._finish_run(setup, plan, captured, aborted, joints, rotors, index)
+        summary['abort_kind'] = ('safety' if safety else 'fault') if aborted else ''
         return summary, 1 if aborted else 0
 
     def _stop_capture(self):
@@ -353,7 +369,8 @@ class HardwareSupervisor(Node):
                           ** 0.5)
             if error > abort_tip:
                 raise AbortedError(f'the tip is {error * 1e3:.1f} mm from the plan at '
-                                   f'τ = {tau:.3f} s (abort_tip_error {abort_tip * 1e3:g} mm)')
+                                   f'τ = {tau:.3f} s (abort_tip_error {abort_tip * 1e3:g} mm)',
+                                   safety=True)
             if time.monotonic() - last_graph > 0.5:
                 last_graph = time.monotonic()
                 foreign = self._foreign_commands()
@@ -437,6 +454,8 @@ class HardwareSupervisor(Node):
         """The guided DLCC: mount, run, until the search is done; (summary, exit code)."""
         study = config.study
         guided = GuidedSearch(study.payload_step, study.tolerance, study.max_payload)
+        joints = robots.robot_chain(config.robot).joints
+        self.wait_for_states(joints, tuple(self.value('rotor_joints') or rotor_names(joints)))
         runs, code = [], 0
         while (proposed := guided.proposal()) is not None:
             print(f'mount {proposed:g} kg, then press Enter (or type the mass you mounted)',
@@ -447,14 +466,16 @@ class HardwareSupervisor(Node):
                 self.mount(config, mass)
             summary, code = self.run(config, mass, len(runs))
             runs.append(summary)
-            if code:
-                break
+            if code and summary['abort_kind'] != 'safety':
+                break  # a fault: the search cannot go on
+            code = 0  # (a safety abort: the arm could not carry this payload, held)
             guided.report(mass, summary['passed'])
             print(f'run {len(runs) - 1}: {mass:g} kg '
                   f'{"passed" if summary["passed"] else "failed"}', flush=True)
         simulated = study_method(config, config.controller.method).search.dlcc
         result = {'dlcc_kg': guided.dlcc, 'simulated_dlcc_kg': simulated, 'note': guided.note,
-                  'runs': runs, 'aborted': runs[-1]['aborted'] if code else ''}
+                  'runs': runs, 'aborted': runs[-1]['aborted'] if code else '',
+                  'passed': not code}
         if not code:
             print(f'experimental DLCC: {guided.dlcc:g} kg (simulated: {simulated:g} kg, the '
                   'same configuration in process)', flush=True)

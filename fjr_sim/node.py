@@ -182,7 +182,7 @@ class PlantNode(Node):
 
     def destroy_node(self):
         """Stop the arm's and the subscriptions' threads, then destroy the node."""
-        self._stop_timer()
+        self._stop_timer(join=True)
         self._loop.stop()
         super().destroy_node()
 
@@ -289,7 +289,7 @@ class PlantNode(Node):
         self._steady0, self._wall0 = time.monotonic_ns(), time.time_ns()
         self._free = FreeRun(self._plant, self._period_ns, self._steady0, hold.tolist(),
                              round(self._timeout * 1e9))
-        self._on_tick()  # the state at rest, at once
+        self._advance()  # the state at rest, at once (the caller holds the lock, or is init)
         self._ticker = Ticker(self._period_ns, self._on_tick, self._steady0, 'plant-arm',
                               self._realtime)
         self._ticker.start()
@@ -424,25 +424,29 @@ class PlantNode(Node):
             self.get_logger().warning(f'the emulated arm: {why_not}')
 
     def _on_tick(self):
-        """Mode free: publish every state due by now; a runaway arm stops (it trips)."""
+        """Mode free, from the arm's thread: `_advance` under the lock."""
         with self._loop.lock:
-            if self._free is None or not self.context.ok():  # (shutting down: Ctrl-C)
-                return
-            was_timed_out = self._free.timed_out
-            try:
-                for sample in self._free.advance(time.monotonic_ns()):
-                    self._publish_free(sample)
-            except _rclpy.RCLError:
-                if self.context.ok():
-                    raise
-                return  # the context was shut down meanwhile (Ctrl-C)
-            if self._free.timed_out and not was_timed_out:
-                self.get_logger().warning(f'no command for {self._timeout:g} s: zero torque')
-            detail = self._plant.runaway()
-            if detail:
-                self._stop_timer()
-                self._free = None
-                self.get_logger().error(f'the arm stopped: {detail}')
+            self._advance()
+
+    def _advance(self):
+        """Publish every state due by now; a runaway arm stops (it trips). Under the lock."""
+        if self._free is None or not self.context.ok():  # (shutting down: Ctrl-C)
+            return
+        was_timed_out = self._free.timed_out
+        try:
+            for sample in self._free.advance(time.monotonic_ns()):
+                self._publish_free(sample)
+        except _rclpy.RCLError:
+            if self.context.ok():
+                raise
+            return  # the context was shut down meanwhile (Ctrl-C)
+        if self._free.timed_out and not was_timed_out:
+            self.get_logger().warning(f'no command for {self._timeout:g} s: zero torque')
+        detail = self._plant.runaway()
+        if detail:
+            self._stop_timer()
+            self._free = None
+            self.get_logger().error(f'the arm stopped: {detail}')
 
     def _publish_free(self, sample):
         """One state of the free arm on /joint_states (its clock); the tip and /tf as due."""
@@ -546,9 +550,10 @@ class PlantNode(Node):
         self._diag_pub.publish(status_array(stamp, protocol.PLANT_STATUS, level, message,
                                             'fjr_sim', values))
 
-    def _stop_timer(self):
+    def _stop_timer(self, join=False):
+        """Stop stepping the free arm (a tick waiting for the lock runs once, harmlessly)."""
         if self._ticker is not None:
-            self._ticker.stop()
+            self._ticker.stop(join)
             self._ticker = None
 
 

@@ -29,11 +29,14 @@ class Ticker:
         self._thread = threading.Thread(target=self._run, name=self._name, daemon=True)
         self._thread.start()
 
-    def stop(self):
-        """No more ticks; returns once the thread is gone (at once from inside a tick)."""
+    def stop(self, join=True):
+        """No more ticks (but the one under way); with `join`, returns once the thread is gone.
+
+        Without `join` (the caller holds what a tick waits for), one more tick may run.
+        """
         self._stopping.set()
         thread, self._thread = self._thread, None
-        if thread is not None and thread is not threading.current_thread():
+        if join and thread is not None and thread is not threading.current_thread():
             thread.join()
 
     def _run(self):

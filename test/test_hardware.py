@@ -158,14 +158,14 @@ def independent_verdict(summary, folder, config):
     return max(errors), max(utilizations)
 
 
-@pytest.mark.parametrize(('payload', 'passes'), [(0.5, True), (1.5, False)])
+@pytest.mark.parametrize(('payload', 'passes'), [(0.5, True), (1.0, False)])
 def test_a_run_on_the_emulated_arm_is_carried_out_and_judged(ros_workspace, hardware_domain,
                                                              tmp_path, payload, passes,
                                                              pytestconfig):
     """Approach from rest off the path, the path, the stop: exit 0, a verdict, a bag.
 
-    0.5 kg passes, 1.5 kg (twice the DLCC) fails on the actuator; the summary's verdict equals
-    the one computed here from the recording alone, to 1e-12.
+    0.5 kg passes, 1.0 kg (a third over the DLCC) fails on the actuator; the summary's verdict
+    equals the one computed here from the recording alone, to 1e-12.
     """
     run = Launch(ros_workspace, hardware_domain, tmp_path, '--payload', repr(payload))
     code = run.finish()
@@ -202,9 +202,9 @@ def test_a_driver_that_stops_mid_path_aborts_naming_joint_states(ros_workspace,
     """
     run = Launch(ros_workspace, hardware_domain, tmp_path, '--payload', '0.5')
     run.wait_for('on the path')
-    arm = next(int(p) for p in Path(f'/proc/{run.popen.pid}/task/{run.popen.pid}/children')
-               .read_text().split()
-               if Path(f'/proc/{p}/cmdline').read_bytes().split(b'\0')[0].endswith(b'/plant'))
+    children = Path(f'/proc/{run.popen.pid}/task/{run.popen.pid}/children').read_text().split()
+    arm = next(int(p) for p in children if any(a.endswith(b'/lib/fjr/plant') for a in Path(
+        f'/proc/{p}/cmdline').read_bytes().split(b'\0')))
     os.kill(arm, signal.SIGSTOP)
     start = time.monotonic()
     try:
