@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # fjr's two commands: `bash run.sh study` (set up, then the DLCC study over ROS 2) and
 # `bash run.sh test` (set up, then lint and the whole test suite). Extra arguments go to the job.
+# Also: `bash run.sh node <executable> …` (ros2 run fjr <executable>), `bash run.sh hardware …`
+# (the DLCC supervisor on a real arm) and `bash run.sh hardware-demo` (against the emulated arm).
 set -euo pipefail
 cd "$(dirname "$0")"
 top=$(pwd)
@@ -69,26 +71,52 @@ if [ "$(cat "$tf_stamp" 2>/dev/null)" != "$tf_want" ]; then
   echo "$tf_want" > "$tf_stamp"
 fi
 
+workspace() {
+  # Build the package the way a ROS 2 workspace does, so `ros2 run fjr ...` resolution works.
+  colcon --log-base log build --base-paths . --build-base build --install-base install \
+    --symlink-install --event-handlers console_direct- >/dev/null
+  set +u
+  # shellcheck disable=SC1091
+  source install/setup.bash  # AMENT_PREFIX_PATH and PYTHONPATH of the built package
+  set -u
+  export AMENT_PREFIX_PATH="$AMENT_PREFIX_PATH:$venv"  # the ROS wheels' own ament index
+}
+
 job="${1:-}"
 [ $# -gt 0 ] && shift
 case "$job" in
   study)
-    # Build the package the way a ROS 2 workspace does, so `ros2 run fjr ...` resolution works.
-    colcon --log-base log build --base-paths . --build-base build --install-base install \
-      --symlink-install --event-handlers console_direct- >/dev/null
-    set +u
-    # shellcheck disable=SC1091
-    source install/setup.bash  # AMENT_PREFIX_PATH and PYTHONPATH of the built package
-    set -u
-    export AMENT_PREFIX_PATH="$AMENT_PREFIX_PATH:$venv"  # the ROS wheels' own ament index
+    workspace
     exec python -m fjr_dlcc.launch_study "$@"
     ;;
   test)
     ruff check .
     exec python -m pytest "$@"
     ;;
+  node)  # `bash run.sh node <executable> [--ros-args ...]`: what `ros2 run fjr ...` does
+    workspace
+    exe="${1:-}"
+    [ $# -gt 0 ] && shift
+    if [ ! -x "install/fjr/lib/fjr/$exe" ]; then
+      echo "run.sh node: no executable '$exe'; one of: $(ls install/fjr/lib/fjr | tr '\n' ' ')" >&2
+      exit 2
+    fi
+    exec "install/fjr/lib/fjr/$exe" "$@"
+    ;;
+  hardware)  # `bash run.sh hardware [options]`: python -m fjr_dlcc.launch_hardware
+    workspace
+    exec python -m fjr_dlcc.launch_hardware "$@"
+    ;;
+  hardware-demo)  # the hardware flow against fjr's emulated arm, the guided search included
+    workspace
+    exec python -m fjr_dlcc.launch_hardware --config config/paper.yaml \
+      --config config/paper_rest_to_rest.yaml --emulated --rest-pose 0.10,1.42 --search \
+      --out results/hardware_demo --bags bags/hardware_demo "$@"
+    ;;
   *)
-    echo "usage: bash run.sh study [options] | bash run.sh test [pytest options]" >&2
+    echo "usage: bash run.sh study [options] | bash run.sh test [pytest options]" \
+         "| bash run.sh node <executable> [--ros-args …] | bash run.sh hardware [options]" \
+         "| bash run.sh hardware-demo [options]" >&2
     exit 2
     ;;
 esac
