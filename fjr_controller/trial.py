@@ -21,12 +21,15 @@ import numpy as np
 from fjr_controller import engine
 from fjr_controller.gains import resolve_gains
 from fjr_controller.laws import LAWS
+from fjr_controller.predictor import Predictor
 from fjr_controller.reference import path_reference
 from fjr_controller.verdict import evaluate, summary
 from fjr_sim import files
 from fjr_sim import robot as robots
 from fjr_sim.clock import sample_count, sample_time
 from fjr_sim.compiled import BufferedCall
+from fjr_sim.ik import arm_pose
+from fjr_sim.motor_band import band
 from fjr_sim.params import ConfigError, load_config
 from fjr_sim.path import PathError
 from fjr_sim.plant import Plant, divergence_reason, first_runaway, runaway_reason
@@ -114,13 +117,15 @@ def simulate(setup):
     """The reference loop, one sample at a time; returns its Samples.
 
     At each sample k: record the true state and what the sensors give, stop if it ran away,
-    compute the command from the measurement, stop if it is not finite, and (k < N) hold it,
-    clipped to the motor band, over one period. The ROS nodes run this loop across processes.
+    compute the command from the measurement (looked ahead by controller.predict_steps:
+    fjr_controller.predictor), stop if it is not finite, and (k < N) hold it, clipped to the
+    motor band, over one period. The ROS nodes run this loop across processes.
     """
     c = setup.config
     plant = Plant(c.robot, c.motor, c.plant, setup.payload, setup.period_ns, setup.x0,
                   c.sensing, c.plant_error)
     torque = setup.law.torque
+    predictor = Predictor(setup)
     states, measured, commands = [], [], []
     reason = ''
     for k in range(setup.steps + 1):
@@ -132,7 +137,8 @@ def simulate(setup):
         if reason:
             commands.append((math.nan,) * plant.n)
             break
-        tau = torque(t, seen)
+        tau = torque(t, predictor.ahead(seen))
+        predictor.sent(tau)
         commands.append(tau)
         if not all(math.isfinite(v) for v in tau):
             reason = torque_reason(tau)
@@ -187,7 +193,8 @@ def simulate_fast(setup):
     states, taus, seen = engine.run_chunks(
         setup.chain, c.robot.gravity, c.controller.method, spec.substeps, sensing, x0, m0,
         setup.reference.R, noise.T, setup.pp, setup.pm, np.asarray(setup.gains, dtype=float),
-        setup.motor, setup.period_ns / 1e9, lambda s, t: _runs_away(s, t, spec))
+        setup.motor, setup.period_ns / 1e9, lambda s, t: _runs_away(s, t, spec),
+        c.controller.predict_steps)
     k, kind = _stop(states, taus, spec)
     reason = ''
     if kind == 'state':
@@ -234,6 +241,7 @@ class Trial:
     tip: np.ndarray  # (k, 3) [m]
     tip_d: np.ndarray  # (k, 3) desired [m]
     tip_error: np.ndarray  # (k,) distance tip to desired point [m]
+    orientation_error: np.ndarray  # (k,) angle of the tip frame from its desired rotation [rad]
     joint_utilization: np.ndarray  # (k, n) commanded torque / band limit on its side [-]
     reason: str  # '' or why the trial diverged
     complete: bool  # every sample of the path was reached
@@ -263,19 +271,44 @@ def evaluate_samples(setup, states, commands, reason='', measured=None):
     """The Trial of recorded true states (k × 4n) and commands (k × n) of a trial of `setup`.
 
     `measured` (k × 4n) is what the controller saw; None: the true states (exact sensing). The
-    verdict uses the true states: the true tip for accuracy, the true rotor speeds for the band.
+    verdict uses the true states: the true tip for accuracy, the true rotor speeds for the band;
+    the orientation error is the true tip frame's rotation from the reference's (reported only).
     """
-    config = setup.config
     n = setup.chain.n
     state = np.asarray(states, dtype=float).reshape(-1, 4 * n)
     seen = state if measured is None else np.asarray(measured, dtype=float).reshape(state.shape)
-    tau_cmd = np.asarray(commands, dtype=float).reshape(-1, n)
     k = len(state)
     reference = setup.reference
     t = reference.times[:k].copy()  # a trial's samples are the first k of its path's
-    stall, no_load = setup.motor[:n], setup.motor[n:]
-    drop = stall / no_load * state[:, 3 * n:]
-    lo, hi = -stall - drop, stall - drop
+    return _trial(setup, t, state, seen, commands, reference.tips[:k].copy(),
+                  reference.rotations[:k], reason, complete=(k == setup.steps + 1 and not reason))
+
+
+def evaluate_stamped(setup, times, states, commands):
+    """The Trial of a run on a real arm: measured states (k × 4n) at path times `times` [s].
+
+    No true state exists: the constraints are judged on the measured one (the tip of the
+    measured link angles against the desired tip at each state's own time, the commanded torque
+    against the band at the measured rotor speed). `commands` are the law's torques answering
+    those states. Complete when the samples cover the path to within a period at both ends.
+    """
+    n = setup.chain.n
+    state = np.asarray(states, dtype=float).reshape(-1, 4 * n)
+    t = np.asarray(times, dtype=float)
+    period = setup.period_ns / 1e9
+    complete = len(t) > 0 and t[0] <= period and t[-1] >= setup.config.path.duration - period
+    return _trial(setup, t, state, state, commands, *setup.reference.poses_at(t), '', complete)
+
+
+def _trial(setup, t, state, seen, commands, tip_d, rotations_d, reason, complete):
+    """The Trial of samples at times t: the band's torque, utilization, tip and orientation.
+
+    The errors are against the desired tips (k × 3) and tip-frame rotations (k × 3 × 3).
+    """
+    config = setup.config
+    n = setup.chain.n
+    tau_cmd = np.asarray(commands, dtype=float).reshape(-1, n)
+    lo, hi = band(setup.motor, state[:, 3 * n:])
     tau = np.minimum(np.maximum(tau_cmd, lo), hi)
     limit = np.where(tau_cmd >= 0.0, hi, -lo)
     with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
@@ -283,11 +316,11 @@ def evaluate_samples(setup, states, commands, reason='', measured=None):
     joint_utilization[np.isnan(tau_cmd)] = np.nan
     with np.errstate(invalid='ignore', over='ignore'):
         tip = robots.numeric(config.robot).tips(state[:, :n])
-        tip_d = reference.tips[:k].copy()
         tip_error = np.linalg.norm(tip - tip_d, axis=1)
+        orientation = arm_pose(setup.chain).orientation_errors(state[:, :n], rotations_d)
     return Trial(config.controller.method, setup.payload, setup.model_payload, setup.gains, t,
-                 state, seen, tau_cmd, tau, tip, tip_d, tip_error, joint_utilization, reason,
-                 complete=(k == setup.steps + 1 and not reason))
+                 state, seen, tau_cmd, tau, tip, tip_d, tip_error, orientation,
+                 joint_utilization, reason, complete)
 
 
 def run_trial(config, payload):
@@ -320,7 +353,8 @@ def floats(text):
     return values
 
 
-NUMBER_LIST_OPTIONS = ('--poles', '--gains', '--sweep-poles', '--optimize-poles')
+NUMBER_LIST_OPTIONS = ('--poles', '--gains', '--sweep-poles', '--optimize-poles', '--axial',
+                       '--radial')
 
 
 def _negative_number(text):

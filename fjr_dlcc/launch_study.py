@@ -20,17 +20,22 @@ folder), 1 if a process of the study died or stopped, 128 + n if this process go
 """
 
 import argparse
+from contextlib import contextmanager
 import ctypes
 import os
 from pathlib import Path
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 
+from fjr_dlcc.domain_lock import DomainInUseError, domain_claim
 from fjr_dlcc.resume import StudyFolderError, check_study_folder
 from fjr_dlcc.store import check_folder
-from fjr_sim.params import ConfigError, default_config_path, load_config
+from fjr_sim.params import ConfigError, default_config_path, load_config, params_document
+from fjr_sim.params_yaml import dump_yaml
+from fjr_sim.realtime import make_realtime
 
 DISCOVERY_RANGE = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
 PR_SET_PDEATHSIG = 1
@@ -67,10 +72,21 @@ def _die_with_parent():
     libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
-def start(name, ros_args, env):
-    """Start `ros2 run fjr <name> --ros-args …`."""
+def _realtime_child():
+    """_die_with_parent, and SCHED_FIFO for the whole process where allowed (as `chrt -f`)."""
+    _die_with_parent()
+    make_realtime()  # not allowed: the child says so itself (fjr_sim.realtime)
+
+
+def start(name, ros_args, env, no_stdin=False, realtime=False):
+    """Start `ros2 run fjr <name> --ros-args …` (reading this process's stdin unless told).
+
+    `realtime`: every thread of it under SCHED_FIFO (fjr_sim.realtime), where allowed: a
+    control loop on the wall clock.
+    """
     return subprocess.Popen([str(executable(name)), '--ros-args', *ros_args], env=env,
-                            preexec_fn=_die_with_parent)
+                            preexec_fn=_realtime_child if realtime else _die_with_parent,
+                            stdin=subprocess.DEVNULL if no_stdin else None)
 
 
 def stop(process, timeout=5.0):
@@ -171,8 +187,9 @@ def main(argv=None):
     """Start plant and controller, run the supervisor to its end, stop everything."""
     parser = argparse.ArgumentParser(prog='python -m fjr_dlcc.launch_study', description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument('--config', default=str(default_config_path()),
-                        help='ROS 2 parameters YAML for all three nodes (default: paper.yaml)')
+    parser.add_argument('--config', action='append',
+                        help='ROS 2 parameters YAML (default: paper.yaml); again: overrides on '
+                             'top, as for python -m fjr_dlcc.study')
     parser.add_argument('--out', default='', help='report folder (default results/<study>)')
     parser.add_argument('--bags', default='bags', help='recordings root (default bags)')
     parser.add_argument('--fresh', action='store_true',
@@ -183,7 +200,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
     signalled = Signalled()
     try:
-        config = load_config(args.config)
+        config = load_config(*(args.config or [default_config_path()]))
         check_study_folder(args.bags, config, args.fresh)
         check_folder(args.out or f'results/{config.study.name}', config, args.fresh)
         names = [executable(n) for n in ('plant', 'controller', 'dlcc')]
@@ -192,17 +209,43 @@ def main(argv=None):
         return 2
     env = dict(os.environ)
     env.setdefault(DISCOVERY_RANGE, 'LOCALHOST')
-    common = ['--params-file', args.config, '-p', 'use_sim_time:=true']
-    if config.robot.urdf:  # load_config resolved it against the config file: absolute
-        common += ['-p', f'robot.urdf:={config.robot.urdf}']
+    try:
+        with domain_claim(), merged_params(config) as params:
+            return run(args, names, env, ['--params-file', params, '-p', 'use_sim_time:=true'],
+                       signalled)
+    except (DomainInUseError, ValueError) as error:  # ValueError: ROS_DOMAIN_ID not a number
+        print(f'error: {error}', file=sys.stderr)
+        return 2
+
+
+@contextmanager
+def merged_params(config):
+    """A parameters file of the whole Config (overlays merged, robot.urdf absolute).
+
+    Removed after the block: a node reads several --params-file key by key, which cannot
+    replace a section as an overlay of fjr_sim.params.load_config may.
+    """
+    fd, path = tempfile.mkstemp(prefix='fjr-params-', suffix='.yaml')
+    try:
+        with os.fdopen(fd, 'w', encoding='utf-8') as f:
+            f.write(dump_yaml(params_document(config), sort_keys=False))
+        yield path
+    finally:
+        os.unlink(path)
+
+
+def run(args, names, env, common, signalled):
+    """Start the three processes with parameters `common`, watch them; the exit code."""
     print(f'starting {", ".join(str(n) for n in names)} ({DISCOVERY_RANGE}='
           f'{env[DISCOVERY_RANGE]}, ROS_DOMAIN_ID={env.get("ROS_DOMAIN_ID", "0")})', flush=True)
     named = {}
     supervisor = None
     code = 0
     try:
-        named[start('plant', common, env)] = 'plant'
-        named[start('controller', common, env)] = 'controller'
+        # Under the progress bar the nodes log warnings only: their lines would break its line.
+        nodes = common + ([] if args.no_progress else ['--log-level', 'warn'])
+        named[start('plant', nodes, env)] = 'plant'
+        named[start('controller', nodes, env)] = 'controller'
         options = ['-p', f'bags:={args.bags}', '-p', f'fresh:={str(args.fresh).lower()}',
                    '-p', f'progress:={str(not args.no_progress).lower()}']
         if args.out:

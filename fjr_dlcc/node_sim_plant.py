@@ -45,7 +45,7 @@ from fjr_sim.plant import divergence_reason
 from fjr_sim.state import rotor_names
 
 PLANT_SECTIONS = ('robot', 'motor', 'path', 'controller', 'plant', 'plant_error', 'sensing')
-CONTROLLER_SECTIONS = ('robot', 'path', 'controller')
+CONTROLLER_SECTIONS = ('robot', 'motor', 'path', 'controller')
 MATCH_POLL_S = 0.02
 WATCH_S = 0.05  # how often a running trial's progress is looked at [s]
 MESSAGES_S = 5.0  # wait for a trial's last messages after the plant reported its end [s]
@@ -118,6 +118,7 @@ class SimulatedPlant:
         plant = [*section_parameters(config, PLANT_SECTIONS), Parameter('payload', value=payload),
                  Parameter('initial_state', Parameter.Type.DOUBLE_ARRAY, list(setup.x0)),
                  Parameter('mode', value='lockstep'), Parameter('command_source', value=tag),
+                 Parameter('clock_steps', value=self._sup.get_parameter('clock_steps').value),
                  Parameter('request', value=request)]
         asked[names['plant']] = {p.name: p.value for p in plant}
         self._sup.calls.set_atomically('plant', plant, 'plant parameters')

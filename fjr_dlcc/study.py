@@ -32,9 +32,10 @@ from fjr_controller.verdict import evaluate, summary
 from fjr_dlcc import fingerprint, store
 from fjr_dlcc.coefficient import CoefficientError, load_coefficients
 from fjr_dlcc.parallel import Serial
-from fjr_dlcc.progress import Progress, search_trials_guess
+from fjr_dlcc.progress import Progress
 from fjr_dlcc.robust import draw_entry, robust_summary
 from fjr_dlcc.search import search
+from fjr_dlcc.static_capacity import static_capacity
 from fjr_sim import __version__, files
 from fjr_sim import robot as robots
 from fjr_sim.params import ConfigError, default_config_path, joint_values, load_config
@@ -192,16 +193,14 @@ def run_tasks(tasks, runner=run_trial, on_trial=None, executor=None, show_progre
             results[i] = kept
         else:
             pending.append(i)
-    guess = search_trials_guess(tasks[0].config.study) if tasks else 0
-    bar = Progress(['nominal' if tasks[i].draw is None else 'draw' for i in pending], guess,
-                   show_progress, desc)
+    bar = Progress(len(pending), show_progress, desc)
 
     def done(j, result):
         task = tasks[pending[j]]
         results[pending[j]] = result
         if task.draw is not None and draws is not None:
             draws.save(task.method, task.draw, result)
-        bar.task(j, trial_count(result), counted=local)
+        bar.task(trial_count(result), counted=local)
 
     try:
         if local:
@@ -307,9 +306,14 @@ def paper_case(config):
 
 
 def summarize(config, results, robust=None):
-    """summary.json of a study: config, fjr version, and every method (with its robust draws)."""
+    """summary.json of a study: config, fjr version, the static limit, every method's DLCC.
+
+    `static_capacity` (fjr_dlcc.static_capacity): the payload the arm holds still at every pose
+    of the path, beside which each method's DLCC shows what the motion costs.
+    """
     robust = robust or {}
     return {'fjr_version': __version__, 'config': config.to_dict(),
+            'static_capacity': static_capacity(config).as_dict(),
             'controllers': {r.method: method_summary(r, robust.get(r.method)) for r in results}}
 
 
@@ -363,7 +367,7 @@ def report_study(config, nominal, robust, out):
 
 
 def print_table(summary, file=sys.stdout):
-    """DLCC by method, search and coefficient (and robust), beside the paper's figures."""
+    """DLCC by method, search and coefficient (and robust), beside the paper's figures; static."""
     robust = any('robust' in c for c in summary['controllers'].values())
     print(f'{"method":<12} {"search [kg]":>11} {"binding":>9} {"coef. [kg]":>10} '
           f'{"paper [kg]":>10}' + (f' {"robust [kg]":>11}' if robust else ''), file=file)
@@ -375,6 +379,11 @@ def print_table(summary, file=sys.stdout):
         if robust:
             line += f' {c["robust"]["dlcc_kg"]:>11.3f}'
         print(line, file=file)
+    static = summary['static_capacity']
+    print('static capacity (held still, stall torques): ' + (
+        'unbounded (the payload loads no joint)' if static['kg'] is None else
+        f"{static['kg']:.3f} kg, joint {static['joint']} at t = {static['time_s']:.3f} s"),
+        file=file)
 
 
 if __name__ == '__main__':

@@ -6,18 +6,23 @@ the sensors give it (`sensing.*`: delayed, noisy, quantized), the true state on
 `/fjr/true_joint_states` (unless the sensing is exact: then /joint_states is the true state),
 `/clock` (sim time, every `clock_steps` control periods and at a trial's last state), when a
 trial ends `/diagnostics`, the URDF on `/robot_description` (std_msgs/String, transient local),
-and for RViz and Foxglove (visualization_msgs/MarkerArray in the URDF's base link,
-fjr_sim.markers) the desired tip path on `/fjr/markers/desired_path` (a LINE_STRIP of every
-control sample, at each reset, transient local) and the true tip on `/fjr/markers/tip` (a
-SPHERE, with each /clock); takes `[tau1 … taun]` [N·m] from `/effort_controller/commands`.
-The arm it simulates is `robot.*` with `plant_error.*` applied.
+and for RViz and Foxglove (visualization_msgs/MarkerArray, fjr_sim.markers) the desired tip
+path on `/fjr/markers/desired_path` (a LINE_STRIP of every control sample in the URDF's base
+link, at each reset, transient local), the true tip on `/fjr/markers/tip` (a SPHERE in the base
+link, with each /clock) and the payload body on `/fjr/markers/payload` (its centre of mass and
+ellipsoid of gyration in the tip frame, at each reset, transient local); takes
+`[tau1 … taun]` [N·m] from `/effort_controller/commands`. The arm it simulates is `robot.*`
+with `plant_error.*` applied.
 
 Lockstep (default): `~/start` publishes the state at t = 0; each valid command answering the last
 state is held, clipped to the motor band, over one control period and the next state published,
 until the path's last sample has been answered or the state runs away. `~/start` refuses until
 the command subscription and the state publisher have matched endpoints (a state published
-before would be lost). Free-running (demos): a wall-clock timer steps the plant holding the last
-command. Parameter changes take effect at `~/reset`.
+before would be lost). Free (`mode: free`, an emulated real arm, fjr_sim.free_run): from each
+`~/reset` the arm runs on the wall clock at the control rate, from rest at `rest_pose`, holding
+the last command, zero torque after `command_timeout`; it speaks only the ros2_control topics
+(/joint_states stamped with its clock, the commands), plus /robot_description, no /clock, and
+`payload` is what is mounted. Parameter changes take effect at `~/reset`.
 
 What the plant did is reported as structured statuses on /diagnostics (fjr_sim.protocol): at
 each start what it applied, at each end how the trial ended. Nothing but the supervisor's own
@@ -31,6 +36,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Point
+import numpy as np
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
@@ -39,6 +45,7 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy.clock import Clock, ClockType
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -63,20 +70,25 @@ from fjr_ros.parameters import (
 from fjr_ros.qos import LATCHED, RELIABLE
 from fjr_ros.stamps import stamp_of
 from fjr_ros.status import ERROR, OK, WARN, status_array
+from fjr_ros.tf_publisher import TfPublisher
 from fjr_sim import protocol
 from fjr_sim import robot as robots
 from fjr_sim.arm import param_layout
 from fjr_sim.clock import sample_count
-from fjr_sim.markers import DESIRED_PATH, TIP
+from fjr_sim.free_run import FreeRun
+from fjr_sim.markers import DESIRED_PATH, TIP, payload_markers
 from fjr_sim.params import ConfigError
 from fjr_sim.path import PathError
 from fjr_sim.plant import Plant, divergence_reason
+from fjr_sim.realtime import make_realtime
 from fjr_sim.state import joint_state_names, state_slices
+from fjr_sim.ticker import Ticker
 from fjr_sim.topics import (
     CLOCK_TOPIC,
     COMMAND_TOPIC,
     DIAGNOSTICS_TOPIC,
     PATH_MARKERS_TOPIC,
+    PAYLOAD_MARKERS_TOPIC,
     ROBOT_DESCRIPTION_TOPIC,
     STATE_TOPIC,
     TIP_MARKERS_TOPIC,
@@ -87,6 +99,7 @@ from fjr_sim.topics import (
 # (gazebo_ros: 10 Hz): a use_sim_time node's executor then wakes for a tenth of the steps.
 CLOCK_STEPS_DEFAULT = 10
 LOOKUP_S = 0.5  # least wall time between two graph lookups of foreign publishers [s]
+MODES = ('lockstep', 'free')
 
 
 class PlantNode(Node):
@@ -111,10 +124,14 @@ class PlantNode(Node):
                         'empty: the path start at rest with unloaded springs'))
         declare(self, 'mode', 'lockstep', ParameterDescriptor(
             description='lockstep (steps when the command answering the last state arrives) '
-                        'or free_running (wall-clock timer, demos only)'))
+                        'or free (an emulated real arm: runs on the wall clock from each reset)'))
+        declare(self, 'rest_pose', Parameter.Type.DOUBLE_ARRAY, ParameterDescriptor(
+            type=ParameterType.PARAMETER_DOUBLE_ARRAY,
+            description='free: link angles the arm starts at rest at, springs deflected by '
+                        "gravity [rad]; empty: the path's start"))
         declare(self, 'command_timeout', 10.0, ParameterDescriptor(
-            description='lockstep: wall time without a valid command that ends a trial [s], '
-                        'range (0, inf)',
+            description='lockstep: wall time without a valid command that ends a trial; free: '
+                        'after which the torque is zero [s], range (0, inf)',
             floating_point_range=[FloatingPointRange(from_value=1e-3, to_value=LARGEST)]))
         declare(self, 'clock_steps', CLOCK_STEPS_DEFAULT, ParameterDescriptor(
             description='publish /clock every this many control periods, and at the last state '
@@ -138,7 +155,10 @@ class PlantNode(Node):
         self._description = None
         self._path_markers_pub = self.create_publisher(MarkerArray, PATH_MARKERS_TOPIC, LATCHED)
         self._tip_markers_pub = self.create_publisher(MarkerArray, TIP_MARKERS_TOPIC, RELIABLE)
+        self._payload_markers_pub = self.create_publisher(MarkerArray, PAYLOAD_MARKERS_TOPIC,
+                                                          LATCHED)
         self._tip_marker = marker(TIP)
+        self._tf = TfPublisher(self)  # /tf: the link poses of the true state, with each /clock
         self._loop = SubscriptionLoop(self)
         self._command_sub = self._loop.subscribe(Float64MultiArray, COMMAND_TOPIC,
                                                  self._on_command, RELIABLE)
@@ -147,8 +167,7 @@ class PlantNode(Node):
         self.create_service(Trigger, '~/stop', self._on_stop)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.2, self._check_timeout, clock=steady)
-        self._steady = steady
-        self._step_timer = None
+        self._ticker = None  # steps the arm in mode free
         self._run_id = 0
         self._running = False
         self._resets = 0  # ~/reset calls since the last start
@@ -162,7 +181,8 @@ class PlantNode(Node):
             f'{self._period_ns} ns, {self._steps_total} steps per trial')
 
     def destroy_node(self):
-        """Stop the subscription thread, then destroy the node."""
+        """Stop the arm's and the subscriptions' threads, then destroy the node."""
+        self._stop_timer(join=True)
         self._loop.stop()
         super().destroy_node()
 
@@ -177,19 +197,25 @@ class PlantNode(Node):
             return parameter_value(self, name, pending)
 
         mode = value('mode')
-        if mode not in ('lockstep', 'free_running'):
-            raise ConfigError(f"mode = {mode!r} is not one of 'lockstep', 'free_running'")
+        if mode not in MODES:
+            raise ConfigError(f'mode = {mode!r} is not one of {", ".join(map(repr, MODES))}')
         initial = value('initial_state')
         n = robots.joint_count(sections['robot'])
+        rest = value('rest_pose')
+        if rest and (len(rest) != n or not all(math.isfinite(v) for v in rest)):
+            raise ConfigError(f'rest_pose needs n = {n} finite link angles [rad], got '
+                              f'{list(rest)}')
         if initial and (len(initial) != 4 * n or not all(math.isfinite(v) for v in initial)):
             raise ConfigError(
                 f'initial_state needs 4n = {4 * n} finite values (q1..q{n}, th1..th{n}, '
                 f'dq1..dq{n}, dth1..dth{n}), got {list(initial)}')
+        start = desired_path(sections['path'], sections['robot']).reference(0.0)
         if not initial:
-            q, dq = desired_path(sections['path'], sections['robot']).reference(0.0)[:2]
+            q, dq = start[:2]
             initial = (*q, *q, *dq, *dq)
         return (sections, float(value('payload')), tuple(initial), mode,
-                value('command_timeout'), value('clock_steps'), value('command_source'))
+                value('command_timeout'), value('clock_steps'), value('command_source'),
+                tuple(rest) or start.q)
 
     def _on_set_parameters(self, parameters):
         """Refuse invalid values; during a trial refuse any change and end it as interfered."""
@@ -205,7 +231,7 @@ class PlantNode(Node):
     # Services ------------------------------------------------------------------------------
 
     def _reset(self):
-        sections, payload, x0, mode, timeout, clock_steps, source = self._settings()
+        sections, payload, x0, mode, timeout, clock_steps, source, rest = self._settings()
         period_ns = sections['controller'].period_ns
         # The controller's reference (PathError here if it would refuse the path too).
         tips = path_reference(sections['path'], sections['robot'], period_ns).tips
@@ -221,6 +247,12 @@ class PlantNode(Node):
         self._clock_published_at = None  # step of the last /clock sent
         self._period_ns = period_ns
         self._steps_total = sample_count(sections['path'].duration, self._period_ns)
+        hold = None
+        if mode == 'free':  # at rest at `rest`: K·(θ − q) = g(q), held by τ = g(q)
+            p = robots.parameters(sections['robot'], payload, sections['plant_error'])
+            hold = robots.numeric(sections['robot']).gravity(rest, p)
+            K = p[param_layout(len(rest))['K']]
+            x0 = (*rest, *(np.asarray(rest) + hold / K), *(0.0,) * (2 * len(rest)))
         self._plant = Plant(sections['robot'], sections['motor'], sections['plant'], payload,
                             self._period_ns, x0, sections['sensing'], sections['plant_error'])
         chain = robots.robot_chain(sections['robot'])
@@ -235,12 +267,32 @@ class PlantNode(Node):
         path = marker(DESIRED_PATH, chain.base_link)
         path.points = [Point(x=x, y=y, z=z) for x, y, z in tips.tolist()]
         self._path_markers_pub.publish(MarkerArray(markers=[path]))
+        payload = []
+        for style, com in payload_markers(sections['robot']):
+            m = marker(style, chain.tip_frame)
+            m.pose.position.x, m.pose.position.y, m.pose.position.z = com
+            payload.append(m)
+        self._payload_markers_pub.publish(MarkerArray(markers=payload))
         self._tip_marker.header.frame_id = chain.base_link
+        self._tf.use(sections['robot'])
         self._tip = robots.numeric(sections['robot']).tip  # forward kinematics [m] of q [rad]
         # Exact sensing: /joint_states is the true state; a second copy would cost each step.
         self._true_pub_on = not sections['sensing'].exact
         self._applied = (0.0,) * self._plant.n
         self._rejected = 0
+        self._free = None
+        if mode == 'free':
+            self._start_free(hold)
+
+    def _start_free(self, hold):
+        """Run the arm on the wall clock from now, holding it at rest until a command comes."""
+        self._steady0, self._wall0 = time.monotonic_ns(), time.time_ns()
+        self._free = FreeRun(self._plant, self._period_ns, self._steady0, hold.tolist(),
+                             round(self._timeout * 1e9))
+        self._advance()  # the state at rest, at once (the caller holds the lock, or is init)
+        self._ticker = Ticker(self._period_ns, self._on_tick, self._steady0, 'plant-arm',
+                              self._realtime)
+        self._ticker.start()
 
     def _on_reset(self, request, response):
         try:
@@ -260,6 +312,10 @@ class PlantNode(Node):
             return self._start(response)
 
     def _start(self, response):
+        if self._free is not None:
+            response.success = False
+            response.message = 'mode free: the arm runs from each ~/reset (no trial to start)'
+            return response
         if self._running:
             self._interfered(f'a ~/start call during run {self._run_id}')
             response.success = False
@@ -280,10 +336,6 @@ class PlantNode(Node):
             'request': self.get_parameter('request').value})
         self._resets = 0
         self.get_logger().info(f'run {self._run_id} started: payload {self._payload:g} kg')
-        if self._mode == 'free_running':
-            self._command = (0.0,) * self._plant.n
-            self._step_timer = self.create_timer(self._period_ns / 1e9, self._on_tick,
-                                            clock=self._steady)
         self._publish_state()
         detail = self._plant.runaway()
         if detail:
@@ -326,10 +378,10 @@ class PlantNode(Node):
                 f'rejected command {list(data)} on {COMMAND_TOPIC}: expected {n} finite torques '
                 f'[tau1 … tau{n}] N·m', throttle_duration_sec=1.0)
             return
-        if not self._running:
+        if self._free is not None:
+            self._free.command(tuple(data))
             return
-        if self._mode == 'free_running':
-            self._command = tuple(data)
+        if not self._running:
             return
         self._last_progress = time.monotonic()
         if self._plant.steps >= self._steps_total:
@@ -365,9 +417,48 @@ class PlantNode(Node):
             throttle_duration_sec=1.0)
         return False
 
+    def _realtime(self):
+        """The arm's thread at a real-time priority, where the system allows (fjr_sim.realtime)."""
+        why_not = make_realtime()
+        if why_not:
+            self.get_logger().warning(f'the emulated arm: {why_not}')
+
     def _on_tick(self):
+        """Mode free, from the arm's thread: `_advance` under the lock."""
         with self._loop.lock:
-            self._step(self._command)
+            self._advance()
+
+    def _advance(self):
+        """Publish every state due by now; a runaway arm stops (it trips). Under the lock."""
+        if self._free is None or not self.context.ok():  # (shutting down: Ctrl-C)
+            return
+        was_timed_out = self._free.timed_out
+        try:
+            for sample in self._free.advance(time.monotonic_ns()):
+                self._publish_free(sample)
+        except _rclpy.RCLError:
+            if self.context.ok():
+                raise
+            return  # the context was shut down meanwhile (Ctrl-C)
+        if self._free.timed_out and not was_timed_out:
+            self.get_logger().warning(f'no command for {self._timeout:g} s: zero torque')
+        detail = self._plant.runaway()
+        if detail:
+            self._stop_timer()
+            self._free = None
+            self.get_logger().error(f'the arm stopped: {detail}')
+
+    def _publish_free(self, sample):
+        """One state of the free arm on /joint_states (its clock); the tip and /tf as due."""
+        s = sample.state
+        stamp = stamp_of(self._wall0 + sample.stamp_ns - self._steady0)
+        springs = [k * (th - q) for k, q, th in zip(self._K, s[self._q], s[self._th])]
+        effort = [*springs, *sample.applied]
+        self._state_pub.publish(self._filled(self._message, stamp, sample.measured, effort))
+        if self._true_pub_on:
+            self._true_pub.publish(self._filled(self._true_message, stamp, s, effort))
+        if (sample.stamp_ns - self._steady0) // self._period_ns % self._clock_steps == 0:
+            self._publish_tip(stamp, s)
 
     def _step(self, tau):
         """One control period under the commanded torques, the next state out, runaway check."""
@@ -419,13 +510,15 @@ class PlantNode(Node):
         self._clock_pub.publish(ClockMsg(clock=stamp_of(self._plant.steps * self._period_ns)))
         self._clock_published_at = self._plant.steps
 
-    def _publish_tip(self):
-        """The true tip's marker, at the time of the last state."""
+    def _publish_tip(self, stamp=None, x=None):
+        """The true tip's marker and /tf of state x at `stamp` (default: the last state's)."""
         m = self._tip_marker
-        m.header.stamp = stamp_of(self._plant.steps * self._period_ns)
+        m.header.stamp = stamp or stamp_of(self._plant.steps * self._period_ns)
+        q = (self._plant.state if x is None else x)[self._q]
         p = m.pose.position
-        p.x, p.y, p.z = self._tip(self._plant.state[self._q]).tolist()
+        p.x, p.y, p.z = self._tip(q).tolist()
         self._tip_markers_pub.publish(MarkerArray(markers=[m]))
+        self._tf.publish(m.header.stamp, q)  # /tf at the same times
 
     def _interfered(self, what):
         """End the running trial at once: another node acted on it (`what` it did)."""
@@ -457,10 +550,11 @@ class PlantNode(Node):
         self._diag_pub.publish(status_array(stamp, protocol.PLANT_STATUS, level, message,
                                             'fjr_sim', values))
 
-    def _stop_timer(self):
-        if self._step_timer is not None:
-            self.destroy_timer(self._step_timer)
-            self._step_timer = None
+    def _stop_timer(self, join=False):
+        """Stop stepping the free arm (a tick waiting for the lock runs once, harmlessly)."""
+        if self._ticker is not None:
+            self._ticker.stop(join)
+            self._ticker = None
 
 
 def marker(style, frame_id=''):

@@ -19,6 +19,9 @@ A supervisor learns what a node did from these structured statuses, never from l
   * `refused`: the law gave no command for a state: `tag`, `stamp_ns`, `reason`, `torque`
     (JSON, the non-finite torques, or null).
   * `joint_names`: a JointState it cannot read: `tag`, `reason`.
+  * `timing` (on a real arm, every second and as a reset ends a run, `final` true): the run's
+    figures of fjr_controller.timing (`states`, `rate_hz`, `latency_p50_ms`, `latency_p99_ms`,
+    `latency_max_ms`, `unanswered_within_period`, `late_states`, …) and `clamped_commands`.
 
 Values are text (diagnostic_msgs/KeyValue): floats by repr, lists as JSON, so that a reader
 gets back exactly what was applied.
@@ -31,6 +34,7 @@ import json
 PLANT_STATUS = 'fjr/plant'
 CONTROLLER_STATUS = 'fjr/controller'
 START, END, RESET, REFUSED, JOINT_NAMES = 'start', 'end', 'reset', 'refused', 'joint_names'
+TIMING = 'timing'
 # How a plant trial ended: carried out (a verdict follows) or not (a fault, never a verdict).
 FINISHED, DIVERGED = 'finished', 'diverged'  # carried out
 TIMEOUT, STOPPED, INTERFERED = 'timeout', 'stopped', 'interfered'  # not carried out
@@ -51,7 +55,8 @@ def text(value):
 def settings_digest(sections):
     """sha256 (hex) of configuration sections {name: dataclass}, independent of their order.
 
-    path.q is taken as a mapping (joint order does not matter); floats are exact (JSON repr).
+    path.q and path.waypoints are taken as mappings (their order does not matter); floats are
+    exact (JSON repr).
     The plant and the controller report it for what they applied; the supervisor computes it
     for what it asked for.
     """
@@ -60,5 +65,6 @@ def settings_digest(sections):
         values = asdict(section)
         if name == 'path':
             values['q'] = {joint: list(c) for joint, c in section.q}
+            values['waypoints'] = {k: list(v) for k, v in section.waypoints}
         plain[name] = values
     return hashlib.sha256(json.dumps(plain, sort_keys=True).encode()).hexdigest()

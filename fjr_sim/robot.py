@@ -12,8 +12,10 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
+from fjr_sim import visuals
 from fjr_sim.arm import numeric_arm, parameter_vector, symbolic_arm
 from fjr_sim.params import ConfigError, joint_values
+from fjr_sim.payload import body_parameters
 from fjr_sim.urdf import UrdfError, chain_from_text, load_chain
 
 
@@ -24,20 +26,27 @@ def _inertial(mass, com, inertia):
 
 
 def planar_urdf(robot):
-    """URDF text of the planar two-link arm of `robot` (joints about z, links along x)."""
+    """URDF text of the planar two-link arm of `robot` (joints about z, links along x).
+
+    Drawn (fjr_sim.visuals) as rods of 3 % of the mean link length, a sphere at the tip.
+    """
     r = robot
+    radius = 0.03 * (r.l1 + r.l2) / 2.0  # of the drawn rods [m]
     joint = ('<joint name="{name}" type="revolute"><parent link="{parent}"/>'
              '<child link="{child}"/><origin xyz="{x!r} 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>'
              '<limit effort="1e6" velocity="1e6" lower="-1e6" upper="1e6"/></joint>')
     return ''.join((
-        '<?xml version="1.0"?>\n<robot name="fjr_planar_two_link">',
-        '<link name="base_link"/>',
+        '<?xml version="1.0"?>\n<robot name="fjr_planar_two_link">', *visuals.MATERIALS,
+        f'<link name="base_link">{visuals.base(3.0 * radius)}</link>',
         joint.format(name='joint1', parent='base_link', child='link1', x=0.0),
-        f'<link name="link1">{_inertial(r.m1, r.lc1, r.I1)}</link>',
+        f'<link name="link1">{_inertial(r.m1, r.lc1, r.I1)}{visuals.housing(1.5 * radius)}'
+        f'{visuals.rod((r.l1, 0.0, 0.0), radius)}</link>',
         joint.format(name='joint2', parent='link1', child='link2', x=r.l1),
-        f'<link name="link2">{_inertial(r.m2, r.lc2, r.I2)}</link>',
+        f'<link name="link2">{_inertial(r.m2, r.lc2, r.I2)}{visuals.housing(1.5 * radius)}'
+        f'{visuals.rod((r.l2, 0.0, 0.0), radius)}</link>',
         f'<joint name="tip_joint" type="fixed"><parent link="link2"/><child link="tip"/>'
-        f'<origin xyz="{r.l2!r} 0 0" rpy="0 0 0"/></joint><link name="tip"/>',
+        f'<origin xyz="{r.l2!r} 0 0" rpy="0 0 0"/></joint>'
+        f'<link name="tip">{visuals.tip(1.5 * radius)}</link>',
         '</robot>\n'))
 
 
@@ -70,8 +79,11 @@ def numeric(robot):
 def parameters(robot, payload, plant_error=None):
     """Parameter vector p (fjr_sim.arm.param_layout) of `robot` carrying `payload` [kg].
 
-    With `plant_error` (fjr_sim.params.PlantError): the true plant's, every uncertain value
-    scaled by 1 + its error. The end-effector mass m_ee of the planar arm sits at the tip.
+    The payload is the body of robot.payload_com and robot.payload_gyration (fjr_sim.payload),
+    its parameters `payload` times constants: p is affine in the payload, exactly. With
+    `plant_error` (fjr_sim.params.PlantError): the true plant's, every uncertain value scaled
+    by 1 + its error (the payload body is known exactly). The end-effector mass m_ee of the
+    planar arm is a point at the tip.
     """
     if isinstance(payload, bool) or not isinstance(payload, (int, float)) or not (
             math.isfinite(payload) and payload >= 0.0):
@@ -84,8 +96,8 @@ def parameters(robot, payload, plant_error=None):
         K = K * plant_error.scales('K', n)
         Jr = Jr * plant_error.scales('Jr', n)
         scales = {name: plant_error.scales(name, n) for name in ('mass', 'com', 'inertia')}
-    m_tip = (robot.m_ee or 0.0) + payload
-    return parameter_vector(n, m_tip, payload * robot.payload_gyration ** 2, K, Jr, **scales)
+    return parameter_vector(n, robot.m_ee or 0.0, body_parameters(robot, payload), K, Jr,
+                            **scales)
 
 
 def motor_vector(motor, n):

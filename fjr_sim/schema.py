@@ -90,7 +90,8 @@ def validate_fields(obj, section):
                 check_range(name, value, *meta['range'])
                 object.__setattr__(obj, f.name, float(value))
         elif kind == 'joint_polynomials':
-            object.__setattr__(obj, f.name, joint_polynomials(name, value))
+            object.__setattr__(obj, f.name, joint_polynomials(
+                name, value, meta.get('mapping', 'joint names to coefficient lists')))
         elif kind in ('float', 'int'):
             if kind == 'int' and (isinstance(value, bool) or not isinstance(value, int)):
                 raise ConfigError(f'{name} must be an integer, got {value!r}')
@@ -131,6 +132,14 @@ def per_joint(doc, default=MISSING, lo=-math.inf, hi=math.inf, lo_open=False, hi
     return field(default=default, metadata=meta)
 
 
+def per_axis(doc, default=MISSING, lo=-math.inf, hi=math.inf, lo_open=False, hi_open=False):
+    """A field with one value for the three axes x, y, z, or a list of three (its class checks).
+
+    Validated, and declared as a ROS parameter, as a per_joint field: a number or a list.
+    """
+    return per_joint(doc, default, lo, hi, lo_open, hi_open)
+
+
 def optional(doc, lo=-math.inf, hi=math.inf, lo_open=False, hi_open=False):
     """A numeric field that may be left out (None)."""
     meta = {'doc': doc, 'kind': 'float', 'optional': True, 'range': (lo, hi, lo_open, hi_open)}
@@ -147,12 +156,15 @@ def joint_values(name, value, n):
     return (float(value),) * n
 
 
-def joint_polynomials(name, value):
-    """path.q as a tuple of (joint name, coefficients) pairs (hashable, in the given order)."""
+def joint_polynomials(name, value, mapping='joint names to coefficient lists'):
+    """A mapping of names to number lists (path.q, path.waypoints) as (name, numbers) pairs.
+
+    Hashable, in the given order; `mapping` says in errors what it must map.
+    """
     if isinstance(value, tuple) and all(isinstance(v, tuple) and len(v) == 2 for v in value):
         value = dict(value)
     if not isinstance(value, dict):
-        raise ConfigError(f'{name} must map joint names to coefficient lists, got {value!r}')
+        raise ConfigError(f'{name} must map {mapping}, got {value!r}')
     out = []
     for joint, coefficients in value.items():
         if not isinstance(coefficients, (list, tuple)) or not coefficients:

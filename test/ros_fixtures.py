@@ -4,8 +4,9 @@
   environment as `source install/setup.bash` leaves it (plus the venv's own ament prefix), and
   the node executables resolved through the ament index exactly as `ros2 run fjr <exe>` does.
 * `ros_domain_id` (session): a ROS_DOMAIN_ID in 10…100 that no other test run on this machine
-  holds (an exclusive flock on /tmp/fjr_ros_domain_<id>.lock while the session lasts) and in
-  which no node of anyone else is seen.
+  holds (an exclusive flock on /tmp/fjr_ros_domain_<id>.lock while the session lasts), no
+  launcher runs in (they hold that lock shared: fjr_dlcc.domain_lock), that is not the
+  caller's own ROS_DOMAIN_ID, and in which no node of anyone else is seen.
 * `ros_env`: the environment of every process the ROS tests start (workspace, domain,
   ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, unbuffered logs).
 * `ros_nodes`: starts node executables in their own process groups and always stops them
@@ -32,14 +33,17 @@ import time
 
 import pytest
 
+from fjr_dlcc.domain_lock import HELD_ENV
+from fjr_dlcc.domain_lock import LOCK_PATTERN as DOMAIN_LOCK
+
 REPO = Path(__file__).resolve().parent.parent
 PAPER_YAML = REPO / 'config' / 'paper.yaml'
 PACKAGE = 'fjr'
-EXECUTABLES = ('plant', 'controller', 'dlcc')
+EXECUTABLES = ('plant', 'controller', 'dlcc', 'dlcc_hardware', 'state_publisher')
 DISCOVERY_RANGE = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
 LOCALHOST = 'LOCALHOST'
 DOMAIN_IDS = range(10, 101)
-LOCK_PATTERN = '/tmp/fjr_ros_domain_{}.lock'
+LOCK_PATTERN = DOMAIN_LOCK  # launchers hold it shared: their domain is skipped
 BUILD_TIMEOUT_S = 300
 STOP_TIMEOUT_S = 5.0
 DOMAIN_CHECK_S = 1.5  # how long a candidate domain is watched for other nodes [s]
@@ -125,7 +129,7 @@ def with_venv_prefix(env):
 
 
 RESOLVE = """
-import json
+import json, sys
 import ament_index_python, fjr_controller, fjr_dlcc, fjr_sim
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
 from fjr_dlcc.launch_study import executable
@@ -133,7 +137,7 @@ from fjr_sim.params import default_config_path
 print(json.dumps({
     'prefix': get_package_prefix('fjr'),
     'share': get_package_share_directory('fjr'),
-    'executables': {n: str(executable(n)) for n in ('plant', 'controller', 'dlcc')},
+    'executables': {n: str(executable(n)) for n in sys.argv[1:]},
     'modules': {m.__name__: m.__file__ for m in (fjr_sim, fjr_controller, fjr_dlcc)},
     'config': str(default_config_path()),
 }))
@@ -142,8 +146,8 @@ print(json.dumps({
 
 def resolve_in(env, cwd):
     """Package prefix, executables, module files and default config as `env` resolves them."""
-    result = subprocess.run([sys.executable, '-c', RESOLVE], env=env, cwd=cwd,
-                            capture_output=True, text=True, timeout=60)
+    result = subprocess.run([sys.executable, '-c', RESOLVE, *EXECUTABLES], env=env,
+                            cwd=cwd, capture_output=True, text=True, timeout=60)
     assert result.returncode == 0, f'resolving fjr in the workspace failed:\n{result.stderr}'
     return json.loads(result.stdout)
 
@@ -222,7 +226,10 @@ def claim_domain(ids=DOMAIN_IDS, pattern=LOCK_PATTERN, in_use=nodes_in_domain):
     nodes (a process that did not take the lock) is skipped too.
     """
     busy = {}
+    own = os.environ.get('ROS_DOMAIN_ID', '')  # the caller's own graph (a robot, a study)
     for domain in ids:
+        if own == str(domain):
+            continue
         lock = open(pattern.format(domain), 'a')  # held for the session
         try:
             fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -257,6 +264,7 @@ def node_env(workspace, domain_id, log_dir):
     env = {k: v for k, v in workspace.env.items() if k not in NOT_INHERITED}
     env.update({
         'ROS_DOMAIN_ID': str(domain_id),
+        HELD_ENV: str(domain_id),  # this test run holds it: its launchers need not claim it
         DISCOVERY_RANGE: LOCALHOST,
         'ROS_LOG_DIR': str(log_dir),
         'RCUTILS_LOGGING_BUFFERED_STREAM': '0',

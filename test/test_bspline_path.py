@@ -106,7 +106,7 @@ def test_time_scaled_bspline_path(params):
     ({'knots': [0.0] * 7 + [math.nan] + [2.0] * 7}, r'path\.knots\[7\] must be finite'),
     ({'q': {'joint1': [0.0] * 9, 'joint2': [0.0] * 8}}, r'path\.q: every joint .* \[8, 9\]'),
     ({'q': {}}, r'path\.q is needed for path\.type = bspline'),
-    ({'x': [1.0]}, r'path\.x and path\.y are for path\.type = cartesian'),
+    ({'x': [1.0]}, r'path\.x is for path\.type = cartesian \(this path is bspline\)'),
 ])
 def test_bad_bspline_is_refused_naming_its_key(params, change, message):
     """A bspline path that cannot be evaluated is refused before any work, naming the key."""
