@@ -29,6 +29,7 @@ from fjr_sim import robot as robots
 from fjr_sim.arm import param_layout
 from fjr_sim.motor_band import band
 from fjr_sim.path import JointReference, PathError
+from fjr_sim.state import link_angles, link_speeds
 
 DEGREE = 9  # matches q, q̇, q̈, q⃛, q⁗ at both ends
 ORDER = 4
@@ -215,12 +216,13 @@ class Stop:
         p = robots.parameters(config.robot, payload)
         numeric = robots.numeric(config.robot)
         ddq, d3q = numeric.link_motion(x, p)
-        start = np.vstack([x[:n], x[2 * n:3 * n], ddq, d3q, np.zeros(n)])
-        inertia = p[param_layout(n)['Jr']] + np.diag(numeric.mass_matrix(x[:n], p))
+        q, dq = link_angles(x), link_speeds(x)
+        start = np.vstack([q, dq, ddq, d3q, np.zeros(n)])
+        inertia = p[param_layout(n)['Jr']] + np.diag(numeric.mass_matrix(q, p))
         stall = robots.motor_vector(config.motor, n)[:n]
-        stopping = float(np.max(inertia * np.abs(x[2 * n:3 * n]) / stall))
+        stopping = float(np.max(inertia * np.abs(dq) / stall))
         duration = max(STEP_S, STEP_S * math.ceil(STOP_FACTOR * stopping / STEP_S))
-        end = np.vstack([x[:n] + x[2 * n:3 * n] * duration / 2.0, np.zeros((ORDER, n))])
+        end = np.vstack([q + dq * duration / 2.0, np.zeros((ORDER, n))])
         self.segment = Segment(start, end, duration)
         self._hold = np.concatenate([self.segment.end[0], np.zeros(ORDER * n)])
 

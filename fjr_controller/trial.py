@@ -34,7 +34,7 @@ from fjr_sim.params import ConfigError, load_config
 from fjr_sim.path import PathError
 from fjr_sim.plant import Plant, divergence_reason, first_runaway, runaway_reason
 from fjr_sim.sensing import scaled_noise
-from fjr_sim.state import state_names
+from fjr_sim.state import link_angles, rotor_speeds, state_names
 from fjr_sim.truth import draw_config
 
 
@@ -168,12 +168,8 @@ def _stop(states, commands, spec):
 
 
 def _runs_away(states, commands, spec):
-    """Whether a block of states or commands has a runaway or non-finite value (cheap test)."""
-    half = states.shape[1] // 2
-    with np.errstate(invalid='ignore'):
-        return not (np.isfinite(commands).all()
-                    and (np.abs(states[:, :half]) <= spec.runaway_angle).all()
-                    and (np.abs(states[:, half:]) <= spec.runaway_speed).all())
+    """Whether a block of states or commands has a runaway or non-finite value."""
+    return not np.isfinite(commands).all() or first_runaway(states, spec) is not None
 
 
 def simulate_fast(setup):
@@ -308,16 +304,16 @@ def _trial(setup, t, state, seen, commands, tip_d, rotations_d, reason, complete
     config = setup.config
     n = setup.chain.n
     tau_cmd = np.asarray(commands, dtype=float).reshape(-1, n)
-    lo, hi = band(setup.motor, state[:, 3 * n:])
+    lo, hi = band(setup.motor, rotor_speeds(state))
     tau = np.minimum(np.maximum(tau_cmd, lo), hi)
     limit = np.where(tau_cmd >= 0.0, hi, -lo)
     with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
         joint_utilization = np.where(limit > 0.0, np.abs(tau_cmd) / limit, np.inf)
     joint_utilization[np.isnan(tau_cmd)] = np.nan
     with np.errstate(invalid='ignore', over='ignore'):
-        tip = robots.numeric(config.robot).tips(state[:, :n])
+        tip = robots.numeric(config.robot).tips(link_angles(state))
         tip_error = np.linalg.norm(tip - tip_d, axis=1)
-        orientation = arm_pose(setup.chain).orientation_errors(state[:, :n], rotations_d)
+        orientation = arm_pose(setup.chain).orientation_errors(link_angles(state), rotations_d)
     return Trial(config.controller.method, setup.payload, setup.model_payload, setup.gains, t,
                  state, seen, tau_cmd, tau, tip, tip_d, tip_error, orientation,
                  joint_utilization, reason, complete)
@@ -392,6 +388,8 @@ def apply_overrides(config, args):
     if args.model_payload is not None:
         changes['model_knows_payload'] = False
         changes['model_payload'] = args.model_payload
+    if args.predict_steps is not None:
+        changes['predict_steps'] = args.predict_steps
     return replace(config, controller=replace(config.controller, **changes))
 
 
@@ -418,6 +416,8 @@ def add_controller_options(parser):
     parser.add_argument('--initial-state', help='design | rest')
     parser.add_argument('--model-payload', type=float,
                         help="payload in the controller's model [kg] (default: the true payload)")
+    parser.add_argument('--predict-steps', type=int,
+                        help='controller.predict_steps: periods the law looks ahead')
 
 
 def main(argv=None):

@@ -22,7 +22,9 @@ import math
 
 import numpy as np
 
+from fjr_sim.motor_band import band
 from fjr_sim.robot import motor_vector
+from fjr_sim.state import rotor_speeds
 
 
 class CoefficientError(ValueError):
@@ -67,11 +69,7 @@ def load_coefficients(no_load, reference, motor, r_p, m_ref):
         raise CoefficientError('the no-load and reference trials have different sample counts')
     n = reference.n
     tau_e = reference.tau_cmd
-    speed = reference.state[:, 3 * n:]
-    band = motor_vector(motor, n)
-    stall, w_noload = band[:n], band[n:]
-    lo = -stall - stall / w_noload * speed  # eq. 9 at the reference trial's rotor speeds
-    hi = stall - stall / w_noload * speed
+    lo, hi = band(motor_vector(motor, n), rotor_speeds(reference.state))  # eq. 9, reference
     headroom_up = hi - tau_e  # eq. 10, τ⁺
     headroom_down = lo - tau_e  # eq. 10, τ⁻
     tau_a = np.where(tau_e >= 0.0, headroom_up, -headroom_down)  # eq. 11

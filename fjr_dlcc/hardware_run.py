@@ -32,7 +32,7 @@ from fjr_dlcc.recorder import BagWriter
 from fjr_dlcc.tf import encode_tf, frames, link_poses
 from fjr_dlcc.trial_bag import LATCHED_QOS, QOS, config_yaml
 from fjr_sim import __version__
-from fjr_sim.state import joint_indices, state_from_joints
+from fjr_sim.state import joint_indices, link_angles, state_from_joints
 from fjr_sim.topics import (
     COMMAND_TOPIC,
     DIAGNOSTICS_TOPIC,
@@ -129,7 +129,7 @@ def write_run(path, setup, captured, trial, joints, rotors, custom):
         stamps, states = measured_states([raw for _, raw in captured.states], joints, rotors)
         base, names = frames(setup.config.robot)
         for stamp, frame_poses in zip(stamps.tolist(), link_poses(
-                setup.config.robot, states[:, :len(joints)])):
+                setup.config.robot, link_angles(states))):
             bag.write(TF_TOPIC, encode_tf(stamp, base, names, frame_poses), stamp)
         if trial is None or not len(trial.t):
             return

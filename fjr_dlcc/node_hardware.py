@@ -77,7 +77,7 @@ from fjr_sim import files, protocol
 from fjr_sim import robot as robots
 from fjr_sim.params import SECTIONS, ConfigError
 from fjr_sim.path import PathError
-from fjr_sim.state import JointNameError, rotor_names, state_slices
+from fjr_sim.state import JointNameError, link_angles, link_speeds, rotor_names, rotor_speeds
 from fjr_sim.topics import COMMAND_TOPIC, DIAGNOSTICS_TOPIC, STATE_TOPIC
 
 CONTROLLER_SECTIONS = ('robot', 'motor', 'path', 'controller')
@@ -255,21 +255,20 @@ class HardwareSupervisor(Node):
         """The link angles where the arm comes to rest; AbortedError if it does not in time."""
         deadline = time.monotonic() + self.value('settle_timeout')
         since = None
-        n = len(joints)
-        speeds = slice(2 * n, 4 * n)
         while True:
             state = measured_states([self._last_state[1]], joints, rotors)[1][0]
             now = time.monotonic()
-            if max(abs(state[speeds])) <= self.value('rest_speed'):
+            speed = max(*abs(link_speeds(state)), *abs(rotor_speeds(state)))
+            if speed <= self.value('rest_speed'):
                 since = since or now
                 if now - since >= REST_S:
-                    return state[:n]
+                    return link_angles(state)
             else:
                 since = None
             if now > deadline:
                 raise AbortedError(f'the arm did not come to rest within '
                               f'{self.value("settle_timeout"):g} s (speeds up to '
-                              f'{max(abs(state[speeds])):.3g} rad/s)')
+                              f'{speed:.3g} rad/s)')
             self._check_signals()
             time.sleep(WATCH_S)
 
@@ -365,7 +364,7 @@ class HardwareSupervisor(Node):
             stamp, state = measured_states([last[1]], joints, rotors)
             tau = (int(stamp[0]) - t0) / 1e9
             desired = numeric.tip(plan.column(tau)[:n])
-            error = float(((numeric.tip(state[0][state_slices(n)[0]]) - desired) ** 2).sum()
+            error = float(((numeric.tip(link_angles(state[0])) - desired) ** 2).sum()
                           ** 0.5)
             if error > abort_tip:
                 raise AbortedError(f'the tip is {error * 1e3:.1f} mm from the plan at '
@@ -429,7 +428,7 @@ class HardwareSupervisor(Node):
         """The emulated arm's `payload` set and its reset at rest where it is."""
         joints = robots.robot_chain(config.robot).joints
         rotors = tuple(self.value('rotor_joints') or rotor_names(joints))
-        rest = measured_states([self._last_state[1]], joints, rotors)[1][0][:len(joints)]
+        rest = link_angles(measured_states([self._last_state[1]], joints, rotors)[1][0])
         self.calls.set_atomically('plant', [Parameter('payload', value=float(mass)), Parameter(
             'rest_pose', Parameter.Type.DOUBLE_ARRAY, rest.tolist())], 'emulated arm parameters')
         ok, message = self.calls.trigger('plant', 'reset', 'emulated arm reset')

@@ -41,7 +41,9 @@ from fjr_dlcc.report_format import (
 )
 from fjr_dlcc.robust_report import robust_section
 from fjr_sim import files
+from fjr_sim.motor_band import band
 from fjr_sim.params import ANGLES, COORDINATES, UNCERTAIN
+from fjr_sim.state import rotor_speeds
 
 PASS_COLOR, FAIL_COLOR = 'tab:green', 'tab:red'
 DLCC_COLOR, FAILURE_COLOR = 'tab:blue', 'tab:red'
@@ -275,10 +277,11 @@ def plot_path(result, r_p, path):
 
 
 def _band(motor, speed):
+    """Eq. 9 at `speed` (rows × n) of the summary's motor section (a value or one per joint)."""
     n = speed.shape[1]
-    stall = np.broadcast_to(np.asarray(motor['tau_stall'], dtype=float), (n,))
-    drop = stall / np.broadcast_to(np.asarray(motor['w_noload'], dtype=float), (n,)) * speed
-    return -stall - drop, stall - drop
+    vector = np.concatenate([np.broadcast_to(np.asarray(motor[key], dtype=float), (n,))
+                             for key in ('tau_stall', 'w_noload')])
+    return band(vector, speed)
 
 
 def plot_torque(result, motor, no_load, path):
@@ -291,7 +294,7 @@ def plot_torque(result, motor, no_load, path):
                              sharex=True, sharey='row', squeeze=False)
     for col, (kind, rec) in enumerate(columns):
         tr = rec.trial
-        lo, hi = _band(motor, tr.state[:, 3 * n:])
+        lo, hi = _band(motor, rotor_speeds(tr.state))
         for joint in range(n):
             ax = axes[joint, col]
             ax.fill_between(tr.t, lo[:, joint], hi[:, joint], color='tab:blue', alpha=0.08, lw=0)

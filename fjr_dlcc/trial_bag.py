@@ -35,6 +35,7 @@ from fjr_sim import __version__, protocol
 from fjr_sim.markers import DESIRED_PATH, TIP, payload_markers
 from fjr_sim.params import UNCERTAIN
 from fjr_sim.params_yaml import dump_yaml
+from fjr_sim.state import link_angles
 from fjr_sim.topics import (
     CLOCK_TOPIC,
     COMMAND_TOPIC,
@@ -165,7 +166,7 @@ def write_trial(path, recorded, custom, outcome, status, deferred):
             bag.write('/fjr/tip', encode_point_stamped(ns, *trial.tip[k], base), ns)
             bag.write('/fjr/tip_desired', encode_point_stamped(ns, *trial.tip_d[k], base), ns)
         base, names = frames(config.robot)  # base: the chain's root link, as above
-        poses = link_poses(config.robot, trial.state[:, :setup.chain.n])
+        poses = link_poses(config.robot, link_angles(trial.state))
         for k, frame_poses in enumerate(poses):
             ns = k * period
             bag.write(TF_TOPIC, encode_tf(ns, base, names, frame_poses), ns)

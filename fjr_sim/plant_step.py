@@ -15,15 +15,14 @@ import casadi as ca
 
 from fjr_sim.arm import param_count, symbolic_arm
 from fjr_sim.compiled import compiled
-from fjr_sim.state import state_slices
+from fjr_sim.motor_band import band
+from fjr_sim.state import rotor_speeds
 
 
 def band_clip(arm, x, tau_cmd, motor):
     """The torque [N·m] the motors give for `tau_cmd` at the rotor speeds of state x."""
-    n = arm.n
-    stall, no_load = motor[:n], motor[n:]
-    drop = stall / no_load * x[state_slices(n)[3]]
-    return ca.fmin(ca.fmax(tau_cmd, -stall - drop), stall - drop)
+    lo, hi = band(motor, rotor_speeds(x))
+    return ca.fmin(ca.fmax(tau_cmd, lo), hi)
 
 
 def step_expressions(arm, x, tau_cmd, p, motor, h, substeps):

@@ -13,6 +13,8 @@ On /joint_states a link joint is named as in the URDF and its rotor `<joint>_rot
 
 from collections import Counter, OrderedDict
 
+import numpy as np
+
 GROUPS = ('q', 'th', 'dq', 'dth')
 ROTOR_SUFFIX = '_rotor'
 
@@ -25,6 +27,36 @@ def state_names(n):
 def state_slices(n):
     """(q, th, dq, dth) slices of the 4n-vector state."""
     return tuple(slice(k * n, (k + 1) * n) for k in range(4))
+
+
+def _group(x, k):
+    """Group k of the layout in x: a state (4n), states (rows × 4n) or a CasADi column."""
+    if hasattr(x, 'sparsity'):  # a CasADi expression: the 4n rows of a column
+        n = x.shape[0] // 4
+        return x[k * n:(k + 1) * n]
+    x = np.asarray(x)
+    n = x.shape[-1] // 4
+    return x[..., k * n:(k + 1) * n]
+
+
+def link_angles(x):
+    """Q of a state, of states (rows) or of a CasADi column [rad]."""
+    return _group(x, 0)
+
+
+def rotor_angles(x):
+    """θ [rad]."""
+    return _group(x, 1)
+
+
+def link_speeds(x):
+    """q̇ [rad/s]."""
+    return _group(x, 2)
+
+
+def rotor_speeds(x):
+    """θ̇ [rad/s]."""
+    return _group(x, 3)
 
 
 def rotor_names(joints):

@@ -73,7 +73,7 @@ INVALID = {
         'method': ['pid', 'LINK_FL', ['link_fl']], 'poles': [(NAN,), ('a',), (INF,), ()],
         'gains': [(NAN,), ('k',)], 'rate_hz': [0.0, -1.0, 2e6, 3.0, 7.0],
         'initial_state': ['random', 'Design'], 'model_knows_payload': ['yes', 1, 0, None],
-        'model_payload': [-1.0],
+        'model_payload': [-1.0], 'predict_steps': [-1, 101, 1.5],
     },
     'plant': {
         'substeps': [0, -1, 100001, 1.5, 2.0], 'runaway_angle': [0.0, -1.0],
