@@ -50,7 +50,7 @@ from typing import NamedTuple
 import numpy as np
 
 from fjr_controller.trial import floats
-from fjr_dlcc import open_loop, rest_polynomial, store
+from fjr_dlcc import open_loop, rest_polynomial, store, task_poses
 from fjr_dlcc.cli import names
 from fjr_dlcc.payload_nlp import Problem, exchange, kkt_residuals
 from fjr_dlcc.study import run_and_report
@@ -94,8 +94,7 @@ def task_of(config, duration=None):
     spec = config.task
     if duration is not None:
         spec = replace(spec, duration=float(duration))
-    n = robots.joint_count(config.robot)
-    q_start, q_end = spec.joint_angles(n)
+    q_start, q_end = task_poses.joint_angles(config.robot, spec)
     period_ns = config.controller.period_ns
     samples = sample_count(spec.duration, period_ns, config.path.max_samples)
     if samples * period_ns != round(spec.duration * 1e9) or samples < 1:

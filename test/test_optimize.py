@@ -20,13 +20,13 @@ import numpy as np
 import pytest
 
 from fjr_controller.reference import desired_path
-from fjr_dlcc import open_loop, optimize
+from fjr_dlcc import open_loop, optimize, task_spec
 from fjr_dlcc.flat_band import FlatBand
 from fjr_dlcc.payload_nlp import kkt_residuals
 from fjr_sim import bspline
 from fjr_sim import robot as robots
 from fjr_sim.arm import param_layout
-from fjr_sim.params import ConfigError, config_from_dict, load_config
+from fjr_sim.params import COORDINATES, ConfigError, config_from_dict, load_config
 from fjr_sim.params_yaml import dump_yaml, load_yaml
 from fjr_sim.replay import replay
 
@@ -73,9 +73,16 @@ def test_the_paper_task_is_the_paper_paths_ends():
     assert config.task.duration == 8.0
 
 
-def _with_task(paper_config, **task):
+JOINT_TASK = {'q_start': [0.05, 1.47], 'q_end': [0.38, 1.57], 'duration': 8.0}
+# config/paper_task.yaml's ends as tip poses: the paper path's start and end points [m].
+TIP_TASK = {'tip_start': [1.05, 1.05], 'tip_end': [0.55, 1.30], 'seed_q': [0.0, 1.5],
+            'duration': 8.0}
+
+
+def _with_task(paper_config, base=JOINT_TASK, **task):
+    """config/paper.yaml with the task `base` changed by `task` (a None value drops a key)."""
     data = paper_config.to_dict()
-    data['task'] = {'q_start': [0.05, 1.47], 'q_end': [0.38, 1.57], 'duration': 8.0, **task}
+    data['task'] = {k: v for k, v in {**base, **task}.items() if v is not None}
     return config_from_dict(data)
 
 
@@ -107,6 +114,72 @@ def test_a_task_the_arm_cannot_take_is_refused_naming_its_key(paper_config, task
         optimize.task_of(_with_task(paper_config, **task))
 
 
+@pytest.mark.parametrize(('task', 'message'), [
+    ({'tip_end': [0.55]}, r'task\.tip_end has 1 values for the 2 task\.tip_coordinates \(x, y\)'),
+    ({'tip_end': [1.05, 1.05]}, r'task\.tip_end equals task\.tip_start'),
+    ({'seed_q': None}, r'task\.seed_q is needed with task\.tip_start'),
+    ({'q_start': [0.05, 1.47]}, r'task\.q_start and task\.tip_start are both given'),
+    ({'tip_start': None}, r'missing key\(s\) task\.q_start or task\.tip_start'),
+    ({'tip_coordinates': ['x', 'x']}, r'task\.tip_coordinates names a coordinate twice'),
+    ({'tip_coordinates': ['x', 'up']}, r"task\.tip_coordinates\[1\] = 'up' is not one of"),
+])
+def test_a_bad_tip_task_is_refused_naming_its_key(paper_config, task, message):
+    """Tip poses that do not match their coordinates, or come without seed_q, are refused."""
+    with pytest.raises(ConfigError, match=message):
+        _with_task(paper_config, TIP_TASK, **task)
+
+
+def test_seed_q_is_for_tip_poses(paper_config):
+    """A joint-angle task refuses task.seed_q rather than ignoring it."""
+    with pytest.raises(ConfigError, match=r'task\.seed_q is for tip poses'):
+        _with_task(paper_config, seed_q=[0.0, 1.5])
+
+
+def test_the_task_coordinates_are_the_paths():
+    """task_spec's copy of the coordinate names (params imports it, so it cannot import them)."""
+    assert task_spec.COORDINATES == COORDINATES
+
+
+def test_tip_poses_solve_to_the_paper_tasks_angles(paper_config):
+    """The paper path's end points as tip poses give config/paper_task.yaml's angles (1e-9 rad).
+
+    Reference: those angles, the analytic inverse kinematics of the path's ends (checked to
+    1e-15 above); here fjr_sim.ik's Newton from task.seed_q. Mixed ends (joint angles at the
+    start, a pose at the end) too; a seed across the elbow takes the other branch.
+    """
+    shipped = load_config(PAPER_YAML, TASK_YAML).task
+    for task in (TIP_TASK, {**TIP_TASK, 'tip_start': None, 'q_start': list(shipped.q_start)}):
+        found = optimize.task_of(_with_task(paper_config, task))
+        assert np.max(np.abs(found.q_start - shipped.q_start)) <= 1e-9
+        assert np.max(np.abs(found.q_end - shipped.q_end)) <= 1e-9
+    other = optimize.task_of(_with_task(paper_config, TIP_TASK, seed_q=[1.5, -1.5]))
+    assert other.q_end[1] == pytest.approx(-shipped.q_end[1], abs=1e-9)  # elbow negative
+
+
+@pytest.mark.parametrize(('task', 'message'), [
+    ({'tip_end': [3.0, 0.0]}, r'task\.tip_end = \(x = 3 m, y = 0 m\) is out of reach: no joint '
+                              r'angles near task\.seed_q'),
+    ({'tip_start': [0.0, 2.01]}, r'task\.tip_start = \(x = 0 m, y = 2\.01 m\) is out of reach'),
+    ({'tip_coordinates': ['x', 'y', 'z'], 'tip_start': [1.05, 1.05, 0.0],
+      'tip_end': [0.55, 1.30, 0.1]},
+     r'task\.tip_end: z = 0\.1 m, but the arm cannot move its tip frame in z: it stays at 0 m'),
+    ({'tip_coordinates': ['x', 'y', 'yaw'], 'tip_start': [1.05, 1.05, 0.0],
+      'tip_end': [0.55, 1.30, 0.0]},
+     r'task\.tip_coordinates constrains 3 coordinates the arm can move \(x, y, yaw\) but the '
+     r'arm has 2 joints'),
+    ({'seed_q': [0.0, 1.5, 0.0]}, r'task\.seed_q has 3 values; the arm has 2 joints'),
+    ({'tip_start': None, 'q_start': [0.3832825019689152, 1.5745463355840146]},
+     r'the task starts and ends at the same joint angles'),
+])
+def test_a_tip_pose_the_arm_cannot_take_is_refused_naming_its_key(paper_config, task, message):
+    """Unreachable or impossible tip poses are refused before any work, naming the key.
+
+    The paper's arm reaches l1 + l2 = 2 m: (3, 0) m is far beyond, (0, 2.01) m 1 cm beyond.
+    """
+    with pytest.raises(ConfigError, match=message):
+        optimize.task_of(_with_task(paper_config, TIP_TASK, **task))
+
+
 def test_no_task_is_refused_and_a_study_needs_none(paper_config):
     """A config without a task still loads (studies need none); the optimizer names the keys."""
     assert not paper_config.task.given
@@ -127,6 +200,11 @@ def test_the_command_refuses_bad_input_before_any_work(tmp_path, capsys):
                           '--out', str(out), '--degree', '4'])
     assert code == 2 and '--degree 4: at least 5' in capsys.readouterr().err
     assert not out.exists()
+    far = overlay(tmp_path, 'far.yaml', {'task': {**TIP_TASK, 'tip_end': [3.0, 0.0]}})
+    code = optimize.main(['--config', str(PAPER_YAML), '--config', str(far), '--out', str(out)])
+    error = capsys.readouterr().err
+    assert code == 2 and 'task.tip_end = (x = 3 m, y = 0 m) is out of reach' in error
+    assert 'Traceback' not in error and not out.exists()
 
 
 # -- the 9th-order polynomial ---------------------------------------------------------------
@@ -395,8 +473,9 @@ def test_an_infeasible_task_is_reported_with_the_smallest_feasible_duration(tmp_
     """The paper's task in 3.5 s is infeasible: exit code 3 and the smallest duration found.
 
     'feasible': false and no payload; one search period less is infeasible in the search
-    (least band use > 1) and a payload is found at it. (At 4 s the task is feasible here:
-    least band use ≈ 0.97.)
+    (least band use > 1) and a payload is found at it. (At 4 s, the issue's example, the task
+    is feasible: least band use ≈ 0.97, 0.081 kg at 1 kHz; the smallest duration found at
+    1 kHz is 3.95 s, README's.)
     """
     fast = overlay(tmp_path, 'fast.yaml', {'task': {'duration': 3.5},
                                            'controller': {'rate_hz': RATE_HZ}})
