@@ -29,7 +29,9 @@ from fjr_controller.spec import ControllerSpec
 from fjr_sim import robot as robots
 from fjr_sim.arm import param_layout
 from fjr_sim.compiled import BufferedCall
+from fjr_sim.motor_band import band
 from fjr_sim.plant import Plant
+from fjr_sim.state import link_angles, link_speeds, rotor_speeds
 
 CORRECTION_POLE = -2.0  # every pole of link_fl's error dynamics in the correction [1/s]
 REST_SPEED = 1e-3  # at rest: link and rotor speeds at T at most this [rad/s]
@@ -56,9 +58,8 @@ class Replay(NamedTuple):
 
     def end_speeds(self):
         """(largest |q̇|, largest |θ̇|) at t = T [rad/s]."""
-        n = self.commands.shape[1]
         x = self.states[-1]
-        return float(np.max(np.abs(x[2 * n:3 * n]))), float(np.max(np.abs(x[3 * n:])))
+        return float(np.max(np.abs(link_speeds(x)))), float(np.max(np.abs(rotor_speeds(x))))
 
     def passes(self, r_p):
         """Band at every period, and at T the tip within r_p [m] of the goal, at rest."""
@@ -110,15 +111,12 @@ def make_and_replay(config, payload, q_start, q_end, feedforward, plan, referenc
 
 def evaluate(config, q_end, commands, states, correction=0.0):
     """The Replay of `commands` (N × n) and the states they led to ((N + 1) × 4n)."""
-    n = commands.shape[1]
-    motor = robots.motor_vector(config.motor, n)
-    stall, no_load = motor[:n], motor[n:]
-    drop = stall / no_load * states[:-1, 3 * n:]
-    lo, hi = -stall - drop, stall - drop
+    lo, hi = band(robots.motor_vector(config.motor, commands.shape[1]),
+                  rotor_speeds(states[:-1]))
     limit = np.where(commands >= 0.0, hi, -lo)
     with np.errstate(divide='ignore', invalid='ignore'):
         utilization = np.where(limit > 0.0, np.abs(commands) / limit, np.inf)
     numeric = robots.numeric(config.robot)
     goal = numeric.tip(np.asarray(q_end, dtype=float))
-    tip_error = np.linalg.norm(numeric.tips(states[:, :n]) - goal, axis=1)
+    tip_error = np.linalg.norm(numeric.tips(link_angles(states)) - goal, axis=1)
     return Replay(commands, states, utilization, tip_error, correction)

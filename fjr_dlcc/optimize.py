@@ -176,8 +176,8 @@ def polynomial_duration(config, task):
     duration = task.duration
     while True:
         duration *= 1.25
-        movement = rest_polynomial.motion(config, task.q_start, task.q_end, duration, 0.0)
-        if rest_polynomial.band_use(config, movement) <= 1.0 - MARGIN:
+        if rest_polynomial.utilization(config, task.q_start, task.q_end, duration,
+                                       0.0) <= 1.0 - MARGIN:
             return duration
 
 
@@ -298,8 +298,9 @@ def optimize(config, segments=None, degree=DEGREE):
                               f'{task.duration:g} s is {rho:.4f}', rho, duration, payload,
                               search), polynomial
         x = x_rho
-        start = (f'no feasible start: the polynomial needs {polynomial.band_use_unloaded:.4f} '
-                 f'of the band unloaded; started from the least band use path ({rho:.4f})')
+        start = ('no feasible start: the polynomial uses the motors '
+                 f'{polynomial.utilization_unloaded:.4f} times their band unloaded; started '
+                 f'from the least band use path (ρ = {rho:.4f})')
     solution, margin, replay, solves = payload_with_replay(config, task, problem, x)
     return Optimum(task, problem, solution, margin, replay, solves, start), polynomial
 
@@ -380,7 +381,7 @@ def _task_entry(task, numeric):
 
 def _polynomial_entry(polynomial):
     return {'payload_kg': polynomial.payload, 'feasible': polynomial.payload is not None,
-            'band_use_unloaded': polynomial.band_use_unloaded,
+            'utilization_unloaded': polynomial.utilization_unloaded,
             'bisection_tolerance_kg': rest_polynomial.TOLERANCE}
 
 

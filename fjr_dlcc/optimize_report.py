@@ -23,6 +23,8 @@ from fjr_dlcc import rest_polynomial
 from fjr_dlcc.report_format import DASH, METHOD_COLORS, image, kg, number, save, table
 from fjr_sim import files
 from fjr_sim import robot as robots
+from fjr_sim.motor_band import band
+from fjr_sim.state import link_angles, rotor_speeds
 
 OPTIMUM, POLYNOMIAL = 'tab:blue', 'tab:gray'
 
@@ -60,10 +62,8 @@ def plot_tip(config, motions, path):
     """The tip's path (x–y plane of the base) of each motion."""
     numeric = robots.numeric(config.robot)
     fig, ax = plt.subplots(figsize=(6.0, 5.0))
-    n = None
     for label, (_, x, _, _, color) in motions.items():
-        n = x.shape[1] // 4
-        tip = numeric.tips(x[:, :n])
+        tip = numeric.tips(link_angles(x))
         ax.plot(tip[:, 0], tip[:, 1], color=color, label=label)
     ax.plot(*tip[0, :2], 'o', color='black', label='start')
     ax.plot(*tip[-1, :2], 's', color='black', label='goal')
@@ -79,14 +79,13 @@ def plot_tip(config, motions, path):
 def plot_torques(config, motions, n, path):
     """Each joint's torque against the band [u⁻, u⁺] at its own rotor speed (eq. 9)."""
     motor = robots.motor_vector(config.motor, n)
-    stall, no_load = motor[:n], motor[n:]
     fig, axes = plt.subplots(n, 1, figsize=(8.0, 2.4 * n + 0.6), sharex=True, squeeze=False)
     for i, ax in enumerate(axes[:, 0]):
         for label, (t, x, tau, _, color) in motions.items():
-            drop = stall[i] / no_load[i] * x[:, 3 * n + i]
+            lo, hi = band(motor, rotor_speeds(x))
             ax.plot(t, tau[:, i], color=color, label=f'τ, {label}')
-            ax.plot(t, stall[i] - drop, color=color, ls=':', lw=1.0)
-            ax.plot(t, -stall[i] - drop, color=color, ls=':', lw=1.0)
+            ax.plot(t, hi[:, i], color=color, ls=':', lw=1.0)
+            ax.plot(t, lo[:, i], color=color, ls=':', lw=1.0)
         ax.set_ylabel(f'τ{i + 1} [N·m]')
         ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=8, title='dotted: the band u⁺, u⁻ at the rotor speed',
@@ -102,7 +101,7 @@ def plot_rotor_speeds(config, motions, n, path):
     fig, axes = plt.subplots(n, 1, figsize=(8.0, 2.2 * n + 0.6), sharex=True, squeeze=False)
     for i, ax in enumerate(axes[:, 0]):
         for label, (t, x, _, _, color) in motions.items():
-            ax.plot(t, x[:, 3 * n + i], color=color, label=label)
+            ax.plot(t, rotor_speeds(x)[:, i], color=color, label=label)
         for sign in (1.0, -1.0):
             ax.axhline(sign * no_load[i], color='black', ls='--', lw=1.0)
         ax.set_ylabel(f'θ̇{i + 1} [rad/s]')
@@ -198,7 +197,7 @@ def write_report(config, document, outcome, polynomial, out):
             *table(['path', 'payload [kg]'], [
                 ['optimum (this solve)', kg(document['payload_kg'], 4)],
                 ['9th-order polynomial', kg(poly['payload_kg'], 4) if poly['feasible']
-                 else f"infeasible (band use {poly['band_use_unloaded']:.3f} unloaded)"]],
+                 else f"infeasible (utilization {poly['utilization_unloaded']:.3f} unloaded)"]],
                 'lr'), '',
             f"What binds: {document['binding']}. Started from {document['start']}. "
             f"Transcription: {tr['kind']}; degree {tr['degree']}, {tr['segments']} spans, "

@@ -17,6 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from fjr_controller import plan
 from fjr_sim import robot as robots
 from fjr_sim.arm import param_layout
 from fjr_sim.clock import sample_count, sample_time
@@ -64,20 +65,24 @@ def motion(config, q_start, q_end, duration, payload):
     return Motion(t, states, Jr * (ddq + dds / K) + s)
 
 
-def band_use(config, movement):
-    """The largest |τ + (τs/ω0)·θ̇|/τs over samples and joints [-]; ≤ 1 is inside eq. 9's band."""
-    n = movement.torques.shape[1]
-    motor = robots.motor_vector(config.motor, n)
-    stall, no_load = motor[:n], motor[n:]
-    speed = movement.states[:, 3 * n:]
-    return float(np.max(np.abs(movement.torques + stall / no_load * speed) / stall))
+def utilization(config, q_start, q_end, duration, payload):
+    """The largest motor utilization [-] along the polynomial at the control samples (≤ 1: fits).
+
+    fjr_controller.plan.utilization: eq. 9 at the reference rotor speed, for the torque the
+    flexible inverse dynamics asks, with `payload` [kg].
+    """
+    period_ns = config.controller.period_ns
+    count = sample_count(duration, period_ns, config.path.max_samples) + 1
+    t = sample_time(np.arange(count, dtype=float), period_ns)
+    return plan.utilization(config.robot, config.motor, payload,
+                            jets(q_start, q_end, duration, t).transpose(2, 0, 1))
 
 
 class PolynomialPayload(NamedTuple):
-    """The polynomial's largest payload [kg] (None: infeasible unloaded) and its band use."""
+    """The polynomial's largest payload [kg] (None: infeasible unloaded) and its utilization."""
 
     payload: float
-    band_use_unloaded: float  # [-]
+    utilization_unloaded: float  # [-]
     steps: int  # bisection steps
 
 
@@ -85,9 +90,9 @@ def largest_payload(config, q_start, q_end, duration, tolerance=TOLERANCE):
     """The polynomial's largest payload on the band, by bisection to `tolerance` [kg]."""
 
     def fits(m):
-        return band_use(config, motion(config, q_start, q_end, duration, m)) <= 1.0
+        return utilization(config, q_start, q_end, duration, m) <= 1.0
 
-    unloaded = band_use(config, motion(config, q_start, q_end, duration, 0.0))
+    unloaded = utilization(config, q_start, q_end, duration, 0.0)
     if unloaded > 1.0:
         return PolynomialPayload(None, unloaded, 0)
     lo, hi, steps = 0.0, 1.0, 0
