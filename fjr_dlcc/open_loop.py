@@ -61,10 +61,17 @@ class Replay(NamedTuple):
         x = self.states[-1]
         return float(np.max(np.abs(link_speeds(x)))), float(np.max(np.abs(rotor_speeds(x))))
 
+    def in_band(self):
+        """Every command within the band at its period's rotor speed."""
+        return self.max_utilization <= 1.0
+
+    def at_rest(self, r_p):
+        """At T the tip within r_p [m] of the goal, link and rotor speeds at most REST_SPEED."""
+        return self.end_tip_error <= r_p and max(self.end_speeds()) <= REST_SPEED
+
     def passes(self, r_p):
         """Band at every period, and at T the tip within r_p [m] of the goal, at rest."""
-        return (self.max_utilization <= 1.0 and self.end_tip_error <= r_p
-                and max(self.end_speeds()) <= REST_SPEED)
+        return self.in_band() and self.at_rest(r_p)
 
 
 def rest_state(config, q, payload):

@@ -239,7 +239,12 @@ class Infeasible(NamedTuple):
 
 
 def payload_with_replay(config, task, problem, x):
-    """Solve, replay in the plant, raise the margin until the replay passes; the Optimum parts."""
+    """Solve, replay in the plant, raise the margin until the replay passes; the Optimum parts.
+
+    The margin helps a command that leaves the band; a replay that keeps the band but does
+    not end at rest within R_p is refused at once (a margin does not make the table follow
+    the spline closer: a shorter control period does).
+    """
     margin, solves = MARGIN, []
     r_p = config.study.r_p
     for _ in range(MARGIN_ROUNDS):
@@ -256,15 +261,28 @@ def payload_with_replay(config, task, problem, x):
                        'replay_max_utilization': replay.max_utilization,
                        'replay_end_tip_error_m': replay.end_tip_error,
                        'replay_end_speeds_rad_s': replay.end_speeds()})
+        if replay.in_band() and not replay.at_rest(r_p):
+            raise OptimizeError(
+                f'the replayed torques keep the band but do not end at rest within R_p: at T '
+                f'the tip is {replay.end_tip_error * 1e3:.4g} mm from the goal (R_p = '
+                f'{r_p * 1e3:g} mm), speeds {_speeds(replay)} rad/s (at rest: at most '
+                f'{open_loop.REST_SPEED:g}); the period commands follow the spline to O(h²), '
+                f'h = {task.period_ns / 1e6:g} ms: raise controller.rate_hz '
+                f'({config.controller.rate_hz:g} Hz)')
         if replay.passes(r_p):
             return solution, margin, replay, solves
         excess = max(replay.max_utilization - 1.0, 0.0)
         margin = max(2.0 * margin, margin + 2.0 * excess)
         x = solution.x
     raise OptimizeError(
-        f'the replayed torques still fail after {MARGIN_ROUNDS} solves (band margin {margin:g}: '
-        f'utilization {replay.max_utilization:.9f}, tip {replay.end_tip_error * 1e3:.4g} mm '
-        f'from the goal with R_p = {r_p * 1e3:g} mm, speeds {replay.end_speeds()} rad/s)')
+        f'the replayed torques still leave the band after {MARGIN_ROUNDS} solves (band margin '
+        f'{margin:g}: utilization {replay.max_utilization:.9f})')
+
+
+def _speeds(replay):
+    """'links 0.0019, rotors 0.0011' at T."""
+    dq, dth = replay.end_speeds()
+    return f'links {dq:.3g}, rotors {dth:.3g}'
 
 
 def prepare(config, segments=None, degree=DEGREE):

@@ -390,6 +390,34 @@ def test_the_kkt_residuals_are_below_tolerance(solved):
     assert solver['kkt']['complementarity'] <= 1e-6
 
 
+def test_a_replay_that_does_not_end_at_rest_is_refused_not_tightened(monkeypatch):
+    """The band margin is raised for the band only: a replay still moving at T fails at once.
+
+    The replay's last state gets 0.01 rad/s on every speed (above open_loop.REST_SPEED): the
+    first replay that keeps the band fails (those before it left the band: margin raised),
+    with OptimizeError naming the cure (the command's exit code 1).
+    """
+    config = paper_task(4.0)
+    task, segments = optimize.prepare(config)
+    problem = optimize.problem_of(config, task, segments, 9)
+    real, calls = open_loop.make_and_replay, []
+
+    def still_moving(*args):
+        replay = real(*args)
+        calls.append(replay)
+        states = replay.states.copy()
+        states[-1, 4:] += 0.01  # q̇ and θ̇ of the 2 joints
+        return replay._replace(states=states)
+
+    monkeypatch.setattr(open_loop, 'make_and_replay', still_moving)
+    with pytest.raises(optimize.OptimizeError, match=r'keep the band but do not end at rest .*'
+                                                     r'raise controller\.rate_hz \(100 Hz\)'):
+        optimize.payload_with_replay(config, task, problem,
+                                     optimize.polynomial_start(problem, task))
+    assert calls[-1].passes(config.study.r_p)  # unperturbed, it would have passed
+    assert not any(replay.in_band() for replay in calls[:-1])
+
+
 def test_kkt_residuals_would_see_a_point_that_is_not_optimal():
     """The residuals are not vacuous: a feasible point that is not optimal fails them.
 
