@@ -58,7 +58,7 @@ from fjr_dlcc.tradeoffs import check_durations, point_entry, study_many, with_du
 from fjr_sim import __version__, files
 from fjr_sim import robot as robots
 from fjr_sim.clock import sample_count
-from fjr_sim.params import BSPLINE_MIN_DEGREE, ConfigError, load_config
+from fjr_sim.params import BSPLINE_MIN_DEGREE, ConfigError, PathSpec, load_config
 from fjr_sim.params_yaml import dump_yaml
 from fjr_sim.path import PathError
 from fjr_sim.state import state_names
@@ -70,6 +70,7 @@ DEGREE = 9  # the spline's degree: holds the 9th-order polynomial exactly
 MARGIN = 1e-6  # the first band margin δ [-]
 MARGIN_ROUNDS = 6  # solves with a raised margin before the replay check gives up
 SEARCH_RATE_HZ = 100.0  # the duration search samples the band at most this often [Hz]
+HOLDING_REL = 1e-5  # a payload this close to the holding limit is bound by it [-]
 OVERLAY = 'optimal_path.yaml'
 CLOSED_LOOP = 'closed_loop'
 EXIT_INFEASIBLE = 3
@@ -145,7 +146,8 @@ def holding_refusal(problem, task):
         if over.size:
             i = int(over[0])
             return (f'the motors cannot hold the unloaded arm at rest at task.{name}: joint '
-                    f'{i + 1} needs {abs(torque[i]):.4g} N·m, its stall torque is '
+                    f'{i + 1} needs {abs(torque[i]):.4g} N·m, the stall torque the path '
+                    'may use (task.band_reserve taken off) is '
                     f'{problem.stall[i]:.4g} N·m')
     return ''
 
@@ -293,8 +295,30 @@ def prepare(config, segments=None, degree=DEGREE):
     return task, segments
 
 
+def reserved(config):
+    """`config` with the motors the path may use: τs and ω0 times 1 − task.band_reserve.
+
+    Eq. 9's line τ = τs − (τs/ω0)·θ̇ moved in by band_reserve·τs at both edges, its slope kept:
+    what the optimizer and the polynomial plan on. The replay and the closed loop keep the
+    configured motors.
+    """
+    keep = 1.0 - config.task.band_reserve
+    if keep == 1.0:
+        return config
+
+    def scaled(value):
+        return tuple(keep * v for v in value) if isinstance(value, tuple) else keep * value
+
+    return replace(config, motor=replace(config.motor, tau_stall=scaled(config.motor.tau_stall),
+                                         w_noload=scaled(config.motor.w_noload)))
+
+
 def optimize(config, segments=None, degree=DEGREE):
-    """(Optimum or Infeasible, the polynomial's PolynomialPayload) of `config`'s task."""
+    """(Optimum or Infeasible, the polynomial's PolynomialPayload) of `config`'s task.
+
+    Planned on reserved(config)'s motors, replayed on config's.
+    """
+    plant, config = config, reserved(config)
     task, segments = prepare(config, segments, degree)
     problem = problem_of(config, task, segments, degree)
     polynomial = rest_polynomial.largest_payload(config, task.q_start, task.q_end,
@@ -319,7 +343,7 @@ def optimize(config, segments=None, degree=DEGREE):
         start = ('no feasible start: the polynomial uses the motors '
                  f'{polynomial.utilization_unloaded:.4f} times their band unloaded; started '
                  f'from the least band use path (ρ = {rho:.4f})')
-    solution, margin, replay, solves = payload_with_replay(config, task, problem, x)
+    solution, margin, replay, solves = payload_with_replay(plant, task, problem, x)
     return Optimum(task, problem, solution, margin, replay, solves, start), polynomial
 
 
@@ -330,14 +354,16 @@ def optimal_path(config, optimum):
     problem = optimum.problem
     joints = robots.robot_chain(config.robot).joints
     c = problem.full.control_points(optimum.solution.x)
-    return replace(config.path, type='bspline', x=(), y=(), duration=optimum.task.duration,
-                   knots=tuple(float(k) for k in problem.knots),
-                   q=tuple((j, tuple(float(v) for v in c[i])) for i, j in enumerate(joints)))
+    return PathSpec(type='bspline', duration=optimum.task.duration,
+                    knots=tuple(float(k) for k in problem.knots),
+                    q=tuple((j, tuple(float(v) for v in c[i])) for i, j in enumerate(joints)),
+                    singularity_margin=config.path.singularity_margin,
+                    max_samples=config.path.max_samples)
 
 
 def overlay_text(path_spec, source):
     """The optimal_path.yaml overlay of `path_spec` (written by `source`)."""
-    path = {'type': 'bspline', 'duration': path_spec.duration, 'x': [], 'y': [],
+    path = {'type': 'bspline', 'duration': path_spec.duration,
             'knots': list(path_spec.knots), 'q': {j: list(c) for j, c in path_spec.q}}
     header = (f'# The optimal rest-to-rest path of {source} (fjr_dlcc.optimize): a config '
               'overlay.\n#   python -m fjr_dlcc.study --config <config> --config '
@@ -368,7 +394,8 @@ def optimum_entry(config, optimum, polynomial, timing):
             'kind': 'flat outputs: q(t) a clamped B-spline, band at every control period',
             'degree': problem.degree, 'segments': problem.segments,
             'knots_s': _floats(problem.knots), 'control_period_s': task.period_ns / 1e9,
-            'periods': task.samples, 'band_margin': optimum.margin,
+            'periods': task.samples, 'band_reserve': config.task.band_reserve,
+            'band_margin': optimum.margin,
             'coefficients_rad': _floats(problem.full.control_points(solution.x))},
         'solver': {
             'name': 'ipopt (casadi.Opti), exact derivatives', 'status': solution.status,
@@ -385,8 +412,12 @@ def optimum_entry(config, optimum, polynomial, timing):
 
 
 def _binding(problem, payload, margin):
-    """What stops a heavier payload: the holding torque at rest, or the band during the motion."""
-    if payload >= problem.holding_limit(1.0 - margin) - 1e-9:
+    """What stops a heavier payload: the holding torque at rest, or the band during the motion.
+
+    The holding torque when the payload is within HOLDING_REL of its limit (the band of the
+    periods next to the rest binds there as well: their commands are the holding torque's).
+    """
+    if payload >= problem.holding_limit(1.0 - margin) * (1.0 - HOLDING_REL):
         return 'the holding torque at rest (a static limit: no path carries more)'
     return 'the motor band during the motion'
 

@@ -201,8 +201,9 @@ def write_report(config, document, outcome, polynomial, out):
                 'lr'), '',
             f"What binds: {document['binding']}. Started from {document['start']}. "
             f"Transcription: {tr['kind']}; degree {tr['degree']}, {tr['segments']} spans, "
-            f"{tr['periods']} periods of {tr['control_period_s'] * 1e3:g} ms, band margin "
-            f"{tr['band_margin']:g}.", '',
+            f"{tr['periods']} periods of {tr['control_period_s'] * 1e3:g} ms; band reserve "
+            f"{tr['band_reserve']:g} (left to the feedback), margin {tr['band_margin']:g} of "
+            'the band that remains.', '',
             f"IPOPT: {solver['status']}, {solver['iterations']} iterations in "
             f"{len(solver['rounds'])} exchange rounds ({solver['rounds'][-1]['rows']} band rows "
             f"at the end), {solver['wall_s']:.2f} s wall, {solver['cpu_s']:.2f} s CPU; KKT "

@@ -2,11 +2,17 @@
 
     maximize m   over the spline coefficients c and m ≥ 0
     subject to   −(1 − δ) ≤ u_k(c, m) ≤ 1 − δ   every control period k and joint (eq. 9)
+                 −(1 − δ) ≤ u_k(c, 0) ≤ 1 − δ   the same unloaded
                  |g(q_start, m)|, |g(q_end, m)| ≤ (1 − δ)·τs   (holding torques at rest,
                                                   a bound on m: they are affine in it)
 
 (fjr_dlcc.flat_band gives u; δ is the band margin fjr_dlcc.optimize tightens until the replay
-in the plant passes). The band is a semi-infinite constraint sampled at every control period
+in the plant passes). u is affine in m at a fixed path (the parameter vector is), so the band at
+m and at 0 holds at every payload between: the path carries any payload up to m, as a DLCC
+means, not m alone. (Without the unloaded rows a gravity arm's optimum can lean on the payload's
+weight: the vertical 3-joint arm's uses 1.51 of its band unloaded.)
+
+The band is a semi-infinite constraint sampled at every control period
 (8,000 of them for 8 s at 1 kHz) while the path has a few hundred degrees of freedom, and
 IPOPT's linear algebra slows down steeply with the rows (about 3 s per iteration at 16,000
 here). So the NLP is solved by exchange: on a working set of periods (a uniform grid and the
@@ -41,6 +47,13 @@ IPOPT = {'ipopt.tol': 1e-6, 'ipopt.constr_viol_tol': 1e-8, 'ipopt.max_iter': 100
 WARM = {'ipopt.warm_start_init_point': 'yes', 'ipopt.mu_init': 1e-7,
         'ipopt.warm_start_bound_push': 1e-9, 'ipopt.warm_start_mult_bound_push': 1e-9}
 SOLVED = ('Solve_Succeeded', 'Solved_To_Acceptable_Level')
+
+
+def unloaded(x):
+    """The same path as x, with no payload."""
+    x = np.array(x, dtype=float)
+    x[-1] = 0.0
+    return x
 
 
 class Problem:
@@ -78,26 +91,86 @@ class Problem:
                                                                  np.inf))
         return float(np.min(room))
 
-    def band(self, rows):
-        """The FlatBand that constrains the rows (period, joint) set in `rows` (N × n) only."""
-        periods = np.flatnonzero(rows.any(axis=1))
-        return FlatBand(*self._args, periods=periods, joints=rows[periods])
+    def utilization(self, x, levels):
+        """The band use u (levels × N × n) [-]: at x's payload, then (levels = 2) unloaded."""
+        u = [self.full.utilization(x)]
+        if levels == 2:
+            u.append(self.full.utilization(unloaded(x)))
+        return np.array(u)
 
-    def first_rows(self, x):
-        """The first working set (N × n): a uniform grid, both ends, the local maxima of |u(x)|."""
+    def band(self, rows):
+        """The constraints of the rows (level, period, joint) set in `rows` (levels × N × n).
+
+        One level: a FlatBand; two: a PayloadRange (at the payload, and unloaded).
+        """
+        bands = []
+        for level in rows:
+            periods = np.flatnonzero(level.any(axis=1))
+            bands.append(FlatBand(*self._args, periods=periods, joints=level[periods]))
+        return bands[0] if len(bands) == 1 else PayloadRange(*bands)
+
+    def first_rows(self, x, levels):
+        """The first working set (levels × N × n): a uniform grid, both ends, |u(x)|'s maxima."""
         N = self.samples
         stride = max(1, N // (GRID_PER_COEFFICIENT * (self.segments + self.degree)))
-        rows = local_maxima(self.full.utilization(x), 0.0)
-        rows[::stride] = True
-        rows[[0, N - 1]] = True
+        rows = local_maxima(self.utilization(x, levels), 0.0)
+        rows[:, ::stride] = True
+        rows[:, [0, N - 1]] = True
         return rows
 
 
+class PayloadRange:
+    """The band rows at the payload m, then unloaded, as one constraint vector of x.
+
+    `loaded` and `unloaded` are FlatBands (their own working sets); the unloaded rows are u(c, 0):
+    nothing of them depends on x's payload m (their column of m is left out, and m's row and
+    column of their Hessian). The interface is FlatBand's, which nlp_callbacks uses.
+    """
+
+    def __init__(self, loaded, unloaded):
+        self.loaded, self.unloaded = loaded, unloaded
+        self.x_size = loaded.x_size
+        self.constraint_count = loaded.constraint_count + unloaded.constraint_count
+        rows_l, cols_l = loaded.sparsity()
+        rows_u, cols_u = unloaded.sparsity()
+        self._keep = cols_u != self.x_size - 1
+        rows = np.concatenate([rows_l, rows_u[self._keep] + loaded.constraint_count])
+        cols = np.concatenate([cols_l, cols_u[self._keep]])
+        self._order = np.lexsort((rows, cols))  # CSC: by column, then row
+        self._sparsity = rows[self._order], cols[self._order]
+
+    def value(self, x):
+        """u(c, m) on the loaded rows, then u(c, 0) on the unloaded ones."""
+        return np.concatenate([self.loaded.value(x), self.unloaded.value(unloaded(x))])
+
+    def sparsity(self):
+        """(rows, cols) of the Jacobian's nonzeros in CSC order."""
+        return self._sparsity
+
+    def jacobian(self, x):
+        """The Jacobian's nonzeros in the order of `sparsity()`."""
+        values = np.concatenate([self.loaded.jacobian(x),
+                                 self.unloaded.jacobian(unloaded(x))[self._keep]])
+        return values[self._order]
+
+    def hessian_sparsity(self):
+        """The loaded band's pattern, which holds the unloaded one's."""
+        return self.loaded.hessian_sparsity()
+
+    def hessian(self, x, lam):
+        """∇²_x (λ·value) (dense) for multipliers λ of `value`'s rows."""
+        split = self.loaded.constraint_count
+        H = self.loaded.hessian(x, lam[:split]).copy()
+        H[:-1, :-1] += self.unloaded.hessian(unloaded(x), lam[split:])[:-1, :-1]
+        return H
+
+
 def local_maxima(u, level):
-    """Where |u| (N × n) of a joint is a local maximum in time of at least `level` (a mask)."""
+    """Where |u| (… × N × n) of a joint is a local maximum in time (axis −2), at least `level`."""
     a = np.abs(u)
-    padded = np.pad(a, ((1, 1), (0, 0)), constant_values=-np.inf)
-    return (a >= padded[:-2]) & (a >= padded[2:]) & (a >= level)
+    pad = [(0, 0)] * (a.ndim - 2) + [(1, 1), (0, 0)]
+    padded = np.pad(a, pad, constant_values=-np.inf)
+    return (a >= padded[..., :-2, :]) & (a >= padded[..., 2:, :]) & (a >= level)
 
 
 class Round(NamedTuple):
@@ -119,8 +192,8 @@ class Solution(NamedTuple):
     success: bool
     status: str  # IPOPT's return status of the last round
     rounds: list  # of Round
-    rows: np.ndarray  # the working set of the last round (N × n, boolean)
-    multipliers: np.ndarray  # of the band rows (N × n; 0 outside the working set)
+    rows: np.ndarray  # the working set of the last round (levels × N × n, boolean)
+    multipliers: np.ndarray  # of the band rows (levels × N × n; 0 outside the working set)
     other_multipliers: np.ndarray  # of the other rows (payload mode: 0 ≤ m ≤ holding limit)
     history: dict  # IPOPT's iterates of the last round: obj, inf_pr, inf_du, mu
 
@@ -156,7 +229,8 @@ def exchange(problem, x0, mode='payload', margin=0.0):
     x = np.asarray(x0, dtype=float).copy()
     if mode == 'band':
         x[-1] = 0.0
-    rows = problem.first_rows(x)
+    levels = 2 if mode == 'payload' else 1
+    rows = problem.first_rows(x, levels)
     rounds, multipliers, other = [], np.zeros(rows.shape), None
     for _ in range(MAX_ROUNDS):
         band = problem.band(rows)
@@ -183,7 +257,7 @@ def exchange(problem, x0, mode='payload', margin=0.0):
         x = np.asarray(values(X), dtype=float).reshape(-1)
         lam = np.atleast_1d(np.asarray(values(opti.lam_g), dtype=float).reshape(-1))
         bound = 1.0 - margin if mode == 'payload' else float(values(limit))
-        u = problem.full.utilization(x)
+        u = problem.utilization(x, levels)
         worst = float(np.max(np.abs(u)))
         status = stats['return_status']
         rounds.append(Round(count, int(stats['iter_count']), status, float(values(objective)),
@@ -236,7 +310,7 @@ def kkt_residuals(problem, solution, margin):
     gradient[-1] += mu
     limit = 1.0 - margin
     top = problem.holding_limit(limit)
-    u = problem.full.utilization(x)
+    u = problem.utilization(x, 2)
     primal = max(float(np.max(np.abs(u))) - limit, x[-1] - top, -x[-1], 0.0)
     values = band.value(x)
     slack = np.where(lam >= 0.0, limit - values, values + limit)

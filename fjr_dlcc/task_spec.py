@@ -14,7 +14,7 @@ count and the poses' reach are checked where the arm is known (fjr_dlcc.task_pos
 
 from dataclasses import dataclass
 
-from fjr_sim.schema import POSITIVE, ConfigError, numbers, optional, validate_fields
+from fjr_sim.schema import POSITIVE, ConfigError, number, numbers, optional, validate_fields
 
 # fjr_sim.params.COORDINATES (which imports this module): the tip frame's origin [m] and its
 # fixed-axis angles [rad]; test/test_optimize.py checks that the two agree.
@@ -42,6 +42,10 @@ class TaskSpec:
                             ())
     duration: float = optional('time T from rest at the start to rest at the end [s]',
                                **POSITIVE)
+    band_reserve: float = number("the share of each motor's band, at each edge, the path "
+                                 'leaves to the feedback: the optimizer keeps |τ + (τs/ω0)·θ̇| '
+                                 '≤ (1 − band_reserve)·τs (eq. 9) [-]', 0.0, 0.0, 1.0,
+                                 hi_open=True)
 
     def __post_init__(self):
         validate_fields(self, 'task')

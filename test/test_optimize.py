@@ -29,6 +29,7 @@ from fjr_sim.arm import param_layout
 from fjr_sim.params import COORDINATES, ConfigError, config_from_dict, load_config
 from fjr_sim.params_yaml import dump_yaml, load_yaml
 from fjr_sim.replay import replay
+from fjr_sim.state import rotor_speeds
 
 TASK_YAML = REPO / 'config' / 'paper_task.yaml'
 VERTICAL_YAML = REPO / 'config' / 'planar3_vertical.yaml'
@@ -95,6 +96,8 @@ def _with_task(paper_config, base=JOINT_TASK, **task):
     ({'q_end': [0.38]}, r'task\.q_end has 1 values, task\.q_start 2'),
     ({'q_start': [0.05, 'a']}, r'task\.q_start\[1\] must be a number'),
     ({'duration': None}, r'missing key\(s\) task\.duration'),
+    ({'band_reserve': 1.0}, r'task\.band_reserve = 1\.0 is outside the allowed range \[0, 1\)'),
+    ({'band_reserve': -0.1}, r'task\.band_reserve = -0\.1 is outside'),
 ])
 def test_a_bad_task_is_refused_naming_its_key(paper_config, task, message):
     """The task section refuses what is no rest-to-rest motion, naming the key."""
@@ -444,6 +447,35 @@ def test_the_payload_is_stable_under_a_finer_grid(solved, finer):
         outcome, _ = optimize.optimize(config, segments=2 * document['transcription']['segments'])
     finer_payload = outcome.solution.objective
     assert finer_payload == pytest.approx(document['payload_kg'], rel=0.01)
+
+
+def test_a_band_reserve_leaves_that_share_of_the_band_to_the_feedback(solved):
+    """task.band_reserve = 0.2: the replayed torques keep |τ + (τs/ω0)·θ̇| ≤ 0.8·τs (eq. 9).
+
+    Reference: the band computed here from the replay (fjr_sim.replay) and the configured
+    motor, to 1e-4·τs (the plan keeps 0.8·τs exactly on its own rotor speeds; the replay's
+    differ by O(h²): 7e-5 of τs here, at 100 Hz; without the reserve they reach τs); the payload is
+    at least the polynomial's on the same reduced band (computed here: the motor of 0.8·τs
+    and 0.8·ω0 has that band) and below the optimum without a reserve.
+    """
+    config, _, document = solved
+    reserve = 0.2
+    config = replace(config, task=replace(config.task, band_reserve=reserve))
+    outcome, polynomial = optimize.optimize(config)
+    payload = outcome.solution.objective
+    torques = outcome.replay.commands
+    rows = [(k * config.controller.period_ns / 1e9, *tau) for k, tau in enumerate(torques)]
+    x0 = open_loop.rest_state(config, config.task.q_start, payload)
+    states = np.array(replay(config, payload, x0, [*rows, (config.task.duration, 0.0, 0.0)]))
+    stall, no_load = config.motor.tau_stall, config.motor.w_noload
+    used = np.abs(torques + stall / no_load * rotor_speeds(states[:-1]))
+    assert np.max(used) <= (1.0 - reserve + 1e-4) * stall
+    smaller = replace(config, motor=replace(config.motor, tau_stall=0.8 * stall,
+                                            w_noload=0.8 * no_load))
+    task = config.task
+    here = polynomial_payload(smaller, task.q_start, task.q_end, task.duration)
+    assert polynomial.payload == pytest.approx(here, abs=2e-4)
+    assert here <= payload < document['payload_kg']
 
 
 def test_the_outputs(solved):
