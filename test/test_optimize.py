@@ -22,7 +22,7 @@ import pytest
 from fjr_controller.reference import desired_path
 from fjr_dlcc import open_loop, optimize, task_spec
 from fjr_dlcc.flat_band import FlatBand
-from fjr_dlcc.payload_nlp import kkt_residuals
+from fjr_dlcc.payload_nlp import PayloadRange, kkt_residuals, unloaded
 from fjr_sim import bspline
 from fjr_sim import robot as robots
 from fjr_sim.arm import param_layout
@@ -285,8 +285,9 @@ def _band(config, duration, segments, periods=None, joints=None):
 def test_the_transcriptions_derivatives_are_its_finite_differences(preset):
     """∂u/∂x and ∇²(λ·u) are central differences' (step 1e-6) to 1e-6 of their size.
 
-    On every period and on a working set of some rows (period, joint); the Hessian has no
-    nonzero outside its declared sparsity.
+    On every period, on a working set of some rows (period, joint), and on a PayloadRange (the
+    rows of one working set at the payload, the others unloaded: no derivative in m); the
+    Jacobian's nonzeros in CSC order, and the Hessian has no nonzero outside its sparsity.
     """
     if preset == 'paper':
         config = paper_task(2.0)
@@ -296,10 +297,13 @@ def test_the_transcriptions_derivatives_are_its_finite_differences(preset):
     rng = np.random.default_rng(7)
     full, _ = _band(config, 2.0, 4)
     joints = rng.random((full.N, full.n)) < 0.5
-    for band in (full, _band(config, 2.0, 4, np.arange(full.N), joints)[0]):
+    some, others = (_band(config, 2.0, 4, np.arange(full.N), rows)[0]
+                    for rows in (joints, ~joints))
+    for band in (full, some, PayloadRange(some, others)):
         x = rng.normal(scale=0.3, size=band.x_size)
         x[-1] = 0.8
         rows, cols = band.sparsity()
+        assert np.array_equal(np.lexsort((rows, cols)), np.arange(len(rows)))
         J = np.zeros((band.constraint_count, band.x_size))
         J[rows, cols] = band.jacobian(x)
         step = 1e-6 * rng.normal(size=band.x_size)
@@ -419,6 +423,27 @@ def test_a_replay_that_does_not_end_at_rest_is_refused_not_tightened(monkeypatch
                                      optimize.polynomial_start(problem, task))
     assert calls[-1].passes(config.study.r_p)  # unperturbed, it would have passed
     assert not any(replay.in_band() for replay in calls[:-1])
+
+
+def test_every_payload_up_to_the_optimum_fits_the_band():
+    """Vertical arm (gravity), NLP alone at 100 Hz, 10 spans: the band holds at 0 … m* (11 m).
+
+    Reference: FlatBand's u at each payload, computed here on the optimum's path; within the
+    solve's 1e-8 feasibility tolerance. Gravity is what makes this fail without the unloaded
+    rows (the payload's weight can help the motors; at 1 kHz the optimum without them used
+    1.51 of the band unloaded).
+    """
+    base = load_config(VERTICAL_YAML, VERTICAL_TASK_YAML)
+    config = replace(base, controller=replace(base.controller, rate_hz=RATE_HZ))
+    task, segments = optimize.prepare(config, 10)
+    problem = optimize.problem_of(config, task, segments, 9)
+    x = optimize.polynomial_start(problem, task)
+    solution = optimize.exchange(problem, x, 'payload', 1e-6)
+    assert solution.success and solution.objective > 3.0
+    path = unloaded(solution.x)
+    for m in np.linspace(0.0, solution.objective, 11):
+        path[-1] = m
+        assert np.max(np.abs(problem.full.utilization(path))) <= 1.0 - 1e-6 + 1e-8
 
 
 def test_kkt_residuals_would_see_a_point_that_is_not_optimal():
