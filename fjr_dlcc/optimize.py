@@ -3,11 +3,14 @@ r"""The best path: the largest payload of a rest-to-rest task by optimal control
     python -m fjr_dlcc.optimize --config config/paper.yaml --config config/paper_task.yaml \
         --out results/optimal
 
-From rest at task.q_start to rest at task.q_end in task.duration T, fjr picks the path: it
+From rest at the task's start (task.q_start, or the tip pose task.tip_start solved by inverse
+kinematics from task.seed_q) to rest at its end in task.duration T, fjr picks the path: it
 maximizes the payload m over the path and m together (m is a decision variable: no bisection
 of an inner solve), subject to the flexible-joint dynamics with the payload, the motor band of
-eq. 9 at every control period, rest at both ends (the springs' static deflection included, as
-a function of m) and the goal reached (exactly: all of R_p is left to the open-loop replay).
+eq. 9 at every control period, at m and unloaded (so that every payload up to m fits), rest at
+both ends (the springs' static deflection included, as a function of m) and the goal reached
+(exactly: all of R_p is left to the open-loop replay). task.band_reserve leaves a share of the
+band to the feedback.
 
 Transcription: the links as flat outputs (fjr_dlcc.flat_band). q(t) is a clamped B-spline of
 degree 9 on spans of SEGMENT_S; the dynamics then hold by construction (th, θ̇ and τ are
@@ -20,16 +23,17 @@ starts from it (fjr_dlcc.rest_polynomial) and its payload is a lower bound of th
 
 The NLP (fjr_dlcc.payload_nlp) is solved by IPOPT through casadi.Opti with exact derivatives.
 The returned torques (one row per control period from t = 0, held over the period) are then
-replayed open loop in fjr's own plant (fjr_dlcc.open_loop); if a period leaves the band or the
-arm does not end at rest within R_p of the goal, the band margin is raised and the NLP solved
-again. A task no path can do in T is reported as infeasible, with the smallest feasible
-duration found (bisection on the duration of the least band use any path needs unloaded).
+replayed open loop in fjr's own plant (fjr_dlcc.open_loop); if a period leaves the band, the
+band margin is raised and the NLP solved again; if the arm keeps the band but does not end at
+rest within R_p of the goal, the run fails (a finer control period is the cure). A task no
+path can do in T is reported as infeasible, with the smallest feasible duration found
+(bisection on the duration of the least band use any path needs unloaded).
 
 Writes DIR/optimal.json (payload, torques, states, solver statistics, the polynomial's payload,
-the replay, the closed loop), DIR/optimal_path.yaml (a config overlay: the optimal path as
-`path.type: bspline`), DIR/optimal.md with its plots, DIR/closed_loop/ (the DLCC study of every
-`--method` along the optimal path: fjr_dlcc.study on the overlay) and, with --sweep-duration,
-DIR/payload_duration.{json,md,png}.
+the replay, the closed loop, the sweep), DIR/optimal_path.yaml (a config overlay: the optimal
+path as `path.type: bspline`), DIR/optimal.md with its plots, DIR/closed_loop/ (the DLCC study
+of every `--method` along the optimal path: fjr_dlcc.study on the overlay) and, with
+--sweep-duration, DIR/payload_duration.png. docs/optimal_path.md has the details.
 
 Exit codes: 0 the optimum, replayed and (unless --no-closed-loop) studied in closed loop;
 1 the solver or the replay check failed (nothing claims a payload); 2 bad input, refused
