@@ -554,6 +554,13 @@ def run(config, out, methods=None, sweep=(), segments=None, degree=DEGREE, close
     return document
 
 
+def with_task_options(config, args):
+    """`config` with --duration and --band-reserve (validated as the task's keys)."""
+    changes = {name: float(value) for name, value in (
+        ('duration', args.duration), ('band_reserve', args.band_reserve)) if value is not None}
+    return replace(config, task=replace(config.task, **changes)) if changes else config
+
+
 def parser():
     """The optimizer's argument parser."""
     p = argparse.ArgumentParser(prog='python -m fjr_dlcc.optimize', description=__doc__,
@@ -562,6 +569,11 @@ def parser():
                    help='ROS 2 parameters YAML with a task section (config/paper.yaml, then '
                         'config/paper_task.yaml); again: overrides on top')
     p.add_argument('--out', required=True, help='output folder')
+    p.add_argument('--duration', type=float, metavar='T',
+                   help='the task in T [s] (overrides task.duration)')
+    p.add_argument('--band-reserve', type=float, metavar='R',
+                   help="share of each motor's band left to the feedback, in [0, 1) "
+                        '(overrides task.band_reserve)')
     p.add_argument('--method', type=names,
                    help='comma-separated controllers of the closed-loop verification '
                         '(default: study.methods)')
@@ -584,7 +596,7 @@ def main(argv=None):
     args = parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO, format='%(message)s')
     try:
-        config = load_config(*args.config)
+        config = with_task_options(load_config(*args.config), args)
         document = run(config, args.out, args.method, args.sweep_duration or (), args.segments,
                        args.degree, not args.no_closed_loop, not args.no_progress, args.fresh,
                        ' + '.join(args.config))

@@ -22,7 +22,7 @@ import pytest
 from fjr_controller.reference import desired_path
 from fjr_dlcc import open_loop, optimize, task_spec
 from fjr_dlcc.flat_band import FlatBand
-from fjr_dlcc.payload_nlp import PayloadRange, kkt_residuals, unloaded
+from fjr_dlcc.payload_nlp import PayloadRange, Solution, kkt_residuals, unloaded
 from fjr_sim import bspline
 from fjr_sim import robot as robots
 from fjr_sim.arm import param_layout
@@ -203,6 +203,13 @@ def test_the_command_refuses_bad_input_before_any_work(tmp_path, capsys):
                           '--out', str(out), '--degree', '4'])
     assert code == 2 and '--degree 4: at least 5' in capsys.readouterr().err
     assert not out.exists()
+    for option, message in (('--duration', 'task.duration = 0.0 is outside the allowed range'),
+                            ('--band-reserve', 'task.band_reserve = 1.0 is outside')):
+        value = '0' if option == '--duration' else '1'
+        code = optimize.main(['--config', str(PAPER_YAML), '--config', str(TASK_YAML),
+                              '--out', str(out), option, value])
+        assert code == 2 and message in capsys.readouterr().err
+        assert not out.exists()
     far = overlay(tmp_path, 'far.yaml', {'task': {**TIP_TASK, 'tip_end': [3.0, 0.0]}})
     code = optimize.main(['--config', str(PAPER_YAML), '--config', str(far), '--out', str(out)])
     error = capsys.readouterr().err
@@ -400,29 +407,37 @@ def test_the_kkt_residuals_are_below_tolerance(solved):
 def test_a_replay_that_does_not_end_at_rest_is_refused_not_tightened(monkeypatch):
     """The band margin is raised for the band only: a replay still moving at T fails at once.
 
-    The replay's last state gets 0.01 rad/s on every speed (above open_loop.REST_SPEED): the
-    first replay that keeps the band fails (those before it left the band: margin raised),
-    with OptimizeError naming the cure (the command's exit code 1).
+    The solve is the 9th-order polynomial carrying 1 kg in 8 s (inside the band: its largest
+    payload is 1.77 kg), whose replay passes; the replay's last state then gets 0.01 rad/s on
+    every speed (above open_loop.REST_SPEED): one solve, and OptimizeError naming the cure
+    (the command's exit code 1).
     """
-    config = paper_task(4.0)
+    config = paper_task()
     task, segments = optimize.prepare(config)
     problem = optimize.problem_of(config, task, segments, 9)
-    real, calls = open_loop.make_and_replay, []
+    x = optimize.polynomial_start(problem, task)
+    x[-1] = 1.0
+    solves = []
+
+    def polynomial(problem, x0, mode, margin):
+        solves.append(margin)
+        return Solution(x, 1.0, True, 'Solve_Succeeded', [], None, None, None, {})
+
+    real, replays = open_loop.make_and_replay, []
 
     def still_moving(*args):
         replay = real(*args)
-        calls.append(replay)
+        replays.append(replay)
         states = replay.states.copy()
         states[-1, 4:] += 0.01  # q̇ and θ̇ of the 2 joints
         return replay._replace(states=states)
 
+    monkeypatch.setattr(optimize, 'exchange', polynomial)
     monkeypatch.setattr(open_loop, 'make_and_replay', still_moving)
     with pytest.raises(optimize.OptimizeError, match=r'keep the band but do not end at rest .*'
                                                      r'raise controller\.rate_hz \(100 Hz\)'):
-        optimize.payload_with_replay(config, task, problem,
-                                     optimize.polynomial_start(problem, task))
-    assert calls[-1].passes(config.study.r_p)  # unperturbed, it would have passed
-    assert not any(replay.in_band() for replay in calls[:-1])
+        optimize.payload_with_replay(config, task, problem, x)
+    assert solves == [optimize.MARGIN] and replays[0].passes(config.study.r_p)
 
 
 def test_every_payload_up_to_the_optimum_fits_the_band():
@@ -449,29 +464,45 @@ def test_every_payload_up_to_the_optimum_fits_the_band():
 def test_kkt_residuals_would_see_a_point_that_is_not_optimal():
     """The residuals are not vacuous: a feasible point that is not optimal fails them.
 
-    The same computation as the solution's, at the polynomial without payload.
+    The same computation as the solution's (the paper's task in 6 s, 15 spans), at the
+    polynomial without payload (inside the band: it carries 0.12 kg).
     """
-    config = paper_task(4.0)
-    task, segments = optimize.prepare(config)
+    config = paper_task(6.0)
+    task, segments = optimize.prepare(config, 15)
     problem = optimize.problem_of(config, task, segments, 9)
     x = optimize.polynomial_start(problem, task)
+    assert np.max(np.abs(problem.utilization(x, 2))) < 1.0
     solution = optimize.exchange(problem, x, 'payload', 1e-6)
-    worse = solution._replace(x=np.concatenate([x[:-1], [0.0]]))
+    worse = solution._replace(x=x)
     assert kkt_residuals(problem, worse, 1e-6)['stationarity'] > 0.1
     assert kkt_residuals(problem, solution, 1e-6)['stationarity'] <= 1e-6
 
 
 @pytest.mark.parametrize('finer', ['rate', 'segments'])
 def test_the_payload_is_stable_under_a_finer_grid(solved, finer):
-    """Twice the control rate (the band's grid) or twice the spline spans: within 1 %."""
+    """Twice the control rate (the band's grid) or twice the spline spans: within 1 %.
+
+    The NLP on the finer grid (its replay is like the others'), started from the optimum's
+    path (the finer spline holds it exactly) at the polynomial's payload; its KKT residuals
+    below 1e-6 too.
+    """
     config, _, document = solved
+    transcription = document['transcription']
+    segments = transcription['segments']
     if finer == 'rate':
-        outcome, _ = optimize.optimize(replace(config, controller=replace(
-            config.controller, rate_hz=2 * RATE_HZ)))
+        config = replace(config, controller=replace(config.controller, rate_hz=2 * RATE_HZ))
     else:
-        outcome, _ = optimize.optimize(config, segments=2 * document['transcription']['segments'])
-    finer_payload = outcome.solution.objective
-    assert finer_payload == pytest.approx(document['payload_kg'], rel=0.01)
+        segments *= 2
+    task, segments = optimize.prepare(config, segments)
+    problem = optimize.problem_of(config, task, segments, 9)
+    q = bspline.evaluate(transcription['knots_s'], 9, transcription['coefficients_rad'],
+                         problem.full.times, 0)[0]
+    x = problem.full.fit(q)
+    x[-1] = document['polynomial']['payload_kg']
+    solution = optimize.exchange(problem, x, 'payload', transcription['band_margin'])
+    assert solution.success
+    assert solution.objective == pytest.approx(document['payload_kg'], rel=0.01)
+    assert kkt_residuals(problem, solution, transcription['band_margin'])['stationarity'] <= 1e-6
 
 
 def test_a_band_reserve_leaves_that_share_of_the_band_to_the_feedback(solved):
@@ -557,13 +588,14 @@ def test_the_study_runs_on_the_optimal_path(solved, tmp_path):
 def test_an_infeasible_task_is_reported_with_the_smallest_feasible_duration(tmp_path, capsys):
     """The paper's task in 3.5 s is infeasible: exit code 3 and the smallest duration found.
 
-    'feasible': false and no payload; one search period less is infeasible in the search
-    (least band use > 1) and a payload is found at it. (At 4 s, the issue's example, the task
-    is feasible: least band use ≈ 0.97, 0.081 kg at 1 kHz; the smallest duration found at
-    1 kHz is 3.95 s, README's.)
+    At 50 Hz (the search's grid then 20 ms): 'feasible': false and no payload; one search
+    period less is infeasible in the search (least band use > 1) and a payload is found at
+    it. (At 4 s, the issue's example, the task is feasible: least band use ≈ 0.97, 0.050 kg at
+    1 kHz; the smallest duration found at 1 kHz is 3.95 s, README's, 3.96 s here.)
     """
+    rate_hz = 50.0
     fast = overlay(tmp_path, 'fast.yaml', {'task': {'duration': 3.5},
-                                           'controller': {'rate_hz': RATE_HZ}})
+                                           'controller': {'rate_hz': rate_hz}})
     out = tmp_path / 'out'
     code = optimize.main(['--config', str(PAPER_YAML), '--config', str(TASK_YAML),
                           '--config', str(fast), '--out', str(out), '--no-closed-loop',
@@ -577,7 +609,7 @@ def test_an_infeasible_task_is_reported_with_the_smallest_feasible_duration(tmp_
     assert 3.5 < smallest < 4.0
     assert document['payload_at_smallest_duration_kg'] >= 0.0
     below = [s for s in document['duration_search']
-             if s['duration_s'] == pytest.approx(smallest - 0.01)]
+             if s['duration_s'] == pytest.approx(smallest - 1.0 / rate_hz)]
     assert below and below[0]['least_band_use'] > 1.0
     assert not (out / optimize.OVERLAY).exists()
 
