@@ -116,8 +116,11 @@ def make_and_replay(config, payload, q_start, q_end, feedforward, plan, referenc
                     float(np.max(np.abs(commands - feedforward))))
 
 
-def evaluate(config, q_end, commands, states, correction=0.0):
-    """The Replay of `commands` (N × n) and the states they led to ((N + 1) × 4n)."""
+def evaluate(config, q_end, commands, states, correction):
+    """The Replay of `commands` (N × n) and the states they led to ((N + 1) × 4n).
+
+    `correction` is the largest |τ_k − τ̄_k| [N·m] the table carries.
+    """
     lo, hi = band(robots.motor_vector(config.motor, commands.shape[1]),
                   rotor_speeds(states[:-1]))
     limit = np.where(commands >= 0.0, hi, -lo)
