@@ -7,8 +7,10 @@ References, each independent of the code under test:
 - the returned torques replayed with fjr_sim.replay (its own RK4 loop, not the Plant);
 - the analytic inverse kinematics for the shipped task's angles;
 - the parameter vector at 0 and 1 kg for the affinity in the payload.
-The tasks run at 100 Hz (the paper's default arm and task otherwise) to keep the tests fast; the
-8 s task at 1 kHz is bench/optimize_speed.py's.
+- the band of eq. 9 computed here from the replayed states.
+The tasks run at 100 Hz (the infeasible one at 50 Hz; the paper's default arm and task
+otherwise) and share one solve (the `solved` fixture) to keep the tests fast; the polynomial's
+reference figures are at 1 kHz, and the 8 s task at 1 kHz is bench/optimize_speed.py's.
 """
 
 from dataclasses import replace
