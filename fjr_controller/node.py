@@ -130,11 +130,16 @@ class ControllerNode(Node):
                                f'commands tagged {self.tag}')
 
     def _realtime(self):
-        """On a real arm, the state → command loop at a real-time priority (fjr_sim.realtime)."""
-        if self.get_parameter('hardware').value:
-            why_not = make_realtime()
-            if why_not:
-                self.get_logger().warning(f'the control loop: {why_not}')
+        """On a real arm, the state → command loop at a real-time priority (fjr_sim.realtime).
+
+        True if it is real-time now.
+        """
+        if not self.get_parameter('hardware').value:
+            return False
+        why_not = make_realtime()
+        if why_not:
+            self.get_logger().warning(f'the control loop: {why_not}')
+        return not why_not
 
     @property
     def tag(self):
@@ -164,9 +169,10 @@ class ControllerNode(Node):
         return (follower, setup.gains, config.controller.method, joints, rotors, payload,
                 protocol.settings_digest(sections), setup.period_ns)
 
-    def _configure(self):
+    def _configure(self, built=None):
+        """Apply `built` (a `_build()`: made now if not given); under the lock."""
         (self._follower, self._gains, self._method, self._joints, self._rotors, payload,
-         digest, period_ns) = self._build()
+         digest, period_ns) = built or self._build()
         self._publish_timing(final=True)  # of the run this reset ends
         self._timing = Timing(period_ns) if self._follower.hardware else None
         self._clamped = 0
@@ -190,11 +196,12 @@ class ControllerNode(Node):
 
     def _on_reset(self, request, response):
         try:
-            with self._loop.lock:
-                self._configure()
+            built = self._build()  # outside the lock: the old law answers the states meanwhile
         except (ConfigError, PathError) as error:
             response.success, response.message = False, str(error)
             return response
+        with self._loop.lock:
+            self._configure(built)
         response.success = True
         response.message = f'{self._method}, gains {list(self._gains)}, commands tagged {self.tag}'
         return response

@@ -102,6 +102,27 @@ def run_verdict(setup, plan, t0_ns, captured, joints, rotors, r_p):
     return trial, evaluate(trial, r_p), int(stamps[0]), int(stamps[-1])
 
 
+def timing_fault(timing, period_ns, unanswered_max, p99_max_periods):
+    """Why the run's loop timing makes it no verdict, or '' (`timing`: the controller's figures).
+
+    A state answered later than its period gets its command a period late or more: beyond
+    `unanswered_max` of the states, or a latency p99 beyond `p99_max_periods` periods, the run
+    measured the computer the loop ran on more than the arm (a machine too loaded or too slow
+    for the rate). No timing status at all is a fault too: nothing shows the loop kept up.
+    """
+    if not timing.get('states'):
+        return 'the controller reported no timing for the run: nothing shows it kept up'
+    share, p99_ms = timing['unanswered_share'], timing['latency_p99_ms']
+    period_ms = period_ns / 1e6
+    if share > unanswered_max or p99_ms > p99_max_periods * period_ms:
+        return (f'the control loop did not keep up: {share:.1%} of the states were not answered '
+                f'within their period (at most {unanswered_max:.1%}), latency p99 '
+                f'{p99_ms:.3g} ms (at most {p99_max_periods:g} periods, '
+                f'{p99_max_periods * period_ms:.3g} ms); a verdict would judge this computer, '
+                'not the arm: free the machine or lower controller.rate_hz')
+    return ''
+
+
 def verdict_fields(trial, verdict):
     """The verdict's fields as the study's trials have them (fjr_controller.verdict.summary)."""
     described = summary(trial, verdict)

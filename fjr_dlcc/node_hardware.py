@@ -13,7 +13,10 @@ A real arm behind ros2_control gives /joint_states and takes the command topic, 
    for `state_timeout`, another node publishes commands, the tip strays from the plan by more
    than `abort_tip_error`, or on SIGINT, SIGTERM or SIGHUP;
 5. after the stop, holds, evaluates the path part from the measured states and their stamps
-   (fjr_dlcc.hardware_run), records the run as a rosbag2 folder, and writes summary.json.
+   (fjr_dlcc.hardware_run), records the run as a rosbag2 folder, and writes summary.json;
+6. a run whose control loop did not keep up (the controller's timing: more than
+   `timing_unanswered_max` of its states unanswered within their period, or a latency p99 over
+   `timing_p99_max_periods` periods) is a fault, not a verdict (exit 1).
 
 With `search:=true` it is the guided DLCC (fjr_dlcc.guided_search): it prints "mount X kg, then
 press Enter (or type the mass you mounted)", reads stdin, runs, and ends with the experimental
@@ -55,11 +58,12 @@ from fjr_dlcc.hardware_run import (
     measured_states,
     run_custom,
     run_verdict,
+    timing_fault,
     verdict_fields,
     write_run,
 )
 from fjr_dlcc.signals import Interrupted, Interruption
-from fjr_dlcc.store import OutputFolderError, check_writable
+from fjr_dlcc.store import OutputFolderError, check_writable, session_folder
 from fjr_dlcc.study import study_method
 from fjr_ros.calls import CallError, NodeCalls
 from fjr_ros.graph import UNNAMED, publisher_names
@@ -114,13 +118,18 @@ class HardwareSupervisor(Node):
         for name, default, what in (
                 ('payload', 0.0, 'the payload mounted (declared to the controller) [kg]'),
                 ('out', 'results/hardware', 'folder of summary.json'),
-                ('bags', 'bags/hardware', 'folder of the recordings, one per run'),
+                ('bags', 'bags/hardware', 'folder of the recordings: each invocation records '
+                 'its runs in a session_<UTC time> folder of its own'),
                 ('controller', 'controller', 'name of the controller node'),
                 ('state_wait', 10.0, 'wait for the first /joint_states [s]'),
                 ('state_timeout', 0.25, 'no state this long aborts a run [s]'),
                 ('settle_timeout', 30.0, 'wait for the arm to come to rest [s]'),
                 ('rest_speed', 1e-3, 'largest link and rotor speed at rest [rad/s]'),
                 ('abort_tip_error', 0.05, "the tip this far from the plan's aborts [m]"),
+                ('timing_unanswered_max', 0.1, 'a larger share of states not answered within '
+                 'their period makes a run a fault, not a verdict [-]'),
+                ('timing_p99_max_periods', 3.0, 'a state → command latency p99 over this '
+                 'many periods makes a run a fault, not a verdict [-]'),
                 ('search', False, 'the guided DLCC search (stdin: the masses mounted)'),
                 ('emulated', False, "the arm is fjr's emulated one (the plant in mode free): "
                                     'mounting sets its payload')):
@@ -134,6 +143,7 @@ class HardwareSupervisor(Node):
         self.activity = 'while starting'
         self._lock = threading.Lock()
         self._capture = None  # Captured of the run being watched
+        self._session = None  # bags/session_<time>: this invocation's recordings
         self._plan_tag = ''  # the controller's tag of the plan's generation
         self._last_state = None  # (arrival [ns], serialized) of the newest state
         self._statuses = []  # the controller's statuses (event, values), in order
@@ -321,6 +331,7 @@ class HardwareSupervisor(Node):
         if aborted:
             self.get_logger().error(f'run {index} aborted: {aborted}')
         summary = self._finish_run(setup, plan, captured, aborted, joints, rotors, index)
+        aborted = summary['aborted']  # (or the loop's timing made it no verdict)
         summary['abort_kind'] = ('safety' if safety else 'fault') if aborted else ''
         return summary, 1 if aborted else 0
 
@@ -383,7 +394,10 @@ class HardwareSupervisor(Node):
                 return
 
     def _finish_run(self, setup, plan, captured, aborted, joints, rotors, index):
-        """Evaluate (the path part, if any was run), record and summarize a run."""
+        """Evaluate (the path part, if any was run), record and summarize a run.
+
+        A run carried out whose loop did not keep up becomes aborted (timing_fault).
+        """
         config = setup.config
         summary = {'payload_kg': setup.payload, 'method': config.controller.method,
                    'passed': False, 'aborted': aborted}
@@ -400,8 +414,15 @@ class HardwareSupervisor(Node):
                 summary['passed'] = verdict.passed and not aborted
                 summary['path_start_stamp_ns'], summary['path_end_stamp_ns'] = first, last
         summary['timing'] = self._timing()
+        if not aborted:
+            aborted = timing_fault(summary['timing'], setup.period_ns,
+                                   self.value('timing_unanswered_max'),
+                                   self.value('timing_p99_max_periods'))
+            if aborted:
+                self.get_logger().error(f'run {index} is not a verdict: {aborted}')
+                summary['aborted'], summary['passed'] = aborted, False
         if captured.states:
-            path = Path(self.value('bags')) / f'run_{index:03d}_{setup.payload:.6f}kg'
+            path = self._session / f'run_{index:03d}_{setup.payload:.6f}kg'
             write_run(path, setup, captured, trial, joints, rotors, run_custom(setup, plan, {
                 'passed': summary['passed'], 'aborted': aborted,
                 'path_start_stamp_ns': str(summary.get('path_start_stamp_ns', ''))}))
@@ -441,6 +462,7 @@ class HardwareSupervisor(Node):
         out = Path(self.value('out'))
         check_writable(out)
         check_writable(Path(self.value('bags')), 'bags folder')
+        self._session = session_folder(self.value('bags'))
         if not self.value('search'):
             summary, code = self.run(config, self.value('payload'))
         else:

@@ -17,6 +17,7 @@ import json
 from pathlib import Path
 import shutil
 import tempfile
+import time
 
 import numpy as np
 
@@ -49,6 +50,26 @@ def check_writable(folder, what='output folder'):
     except OSError as error:
         raise OutputFolderError(f'{what} {folder} is not writable: {error.strerror or error}'
                                 ) from None
+
+
+def session_folder(bags, now=None):
+    """A new folder under `bags` for one invocation's recordings: `session_<UTC time>[_k]`.
+
+    As `ros2 bag record` names each recording by its start time, a rerun never meets an earlier
+    one's files; `_k` tells apart sessions that start within the same second.
+    """
+    stamp = time.strftime('%Y_%m_%d-%H_%M_%S', time.gmtime(now))
+    for k in range(1000):
+        folder = Path(bags) / (f'session_{stamp}' + (f'_{k}' if k else ''))
+        try:
+            folder.mkdir()
+        except FileExistsError:
+            continue
+        except OSError as error:
+            raise OutputFolderError(f'bags folder {bags}: cannot create {folder.name}: '
+                                    f'{error.strerror or error}') from None
+        return folder
+    raise OutputFolderError(f'bags folder {bags}: 1000 sessions started within one second')
 
 
 def remove_outputs(folder):

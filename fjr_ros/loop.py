@@ -1,10 +1,13 @@
 """SubscriptionLoop: a node's per-step subscriptions served on a thread of their own."""
 
 import threading
+import time
 import traceback
 
 from rclpy.callback_groups import CallbackGroup
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+from fjr_sim.realtime import DutyCap
 
 
 class _LoopOnly(CallbackGroup):
@@ -37,7 +40,8 @@ class SubscriptionLoop:
     def __init__(self, node, on_start=None):
         self.lock = threading.Lock()
         self._node = node
-        self._on_start = on_start  # called first in the loop's thread (e.g. fjr_sim.realtime)
+        self._on_start = on_start  # called first in the loop's thread; true: it is real-time
+        self.cap = None  # then its DutyCap (fjr_sim.realtime)
         self._group = _LoopOnly()
         self._entries = []
         self._stopping = threading.Event()
@@ -64,8 +68,8 @@ class SubscriptionLoop:
             self._thread = None
 
     def _serve(self):
-        if self._on_start is not None:
-            self._on_start()
+        if self._on_start is not None and self._on_start():
+            self.cap = DutyCap()
         context = self._node.context
         entries = [(s.handle, s.handle.pointer, s.msg_type, s.raw, s.topic_name, callback)
                    for s, callback in self._entries]
@@ -87,6 +91,7 @@ class SubscriptionLoop:
                 taken = handle.take_message(msg_type, raw)
                 if taken is None:
                     continue
+                began = time.monotonic_ns()
                 with self.lock:
                     try:
                         callback(taken[0])
@@ -95,3 +100,5 @@ class SubscriptionLoop:
                             return  # it failed because the context was shut down (a signal)
                         self._node.get_logger().error(
                             f'{topic} callback failed:\n{traceback.format_exc()}')
+                if self.cap is not None:
+                    self.cap.worked(time.monotonic_ns() - began)

@@ -9,8 +9,9 @@ and its driver publishes a stamped state every period. FreeRun is that, around f
   states, as a driver that stalled and caught up does) and returns them to publish, each
   stamped with its due time (the driver's clock);
 * the command: the last one received is held (zero-order hold); before the first one, the
-  torque that holds the arm at rest where it started (its brakes, in effect); zero torque once
-  a state has gone out `timeout_ns` ago and no command came since (the hardware interface's
+  torque that holds the arm at rest where it started (its brakes, in effect); zero torque over
+  every period that begins `timeout_ns` or more after a state went out with no command since
+  (the hardware interface's
   command timeout: states the emulator could not publish in time, a burst, are nobody's to
   answer, so they do not count against the controller);
 * the payload is what is mounted: the plant's truth, unknown to the controller.
@@ -18,7 +19,11 @@ and its driver publishes a stamped state every period. FreeRun is that, around f
 
 from typing import NamedTuple
 
-MAX_BURST = 1000  # periods integrated at once at most: a timer late by more drops them
+MAX_BURST = 1000  # periods integrated at once at most: a timer late by more stops the arm
+
+
+class FellBehindError(RuntimeError):
+    """The emulator could not keep up with the wall clock: its arm would skip time."""
 
 
 class Sample(NamedTuple):
@@ -39,7 +44,6 @@ class FreeRun:
         self._command = tuple(hold)  # until the first command comes
         self._waiting_since = None  # when the first state after the last command went out
         self.timed_out = False  # the torque is zero since the command timeout
-        self.dropped = 0  # periods not integrated because a timer was too late
         self._began = False  # the state at start was published
         self._began_commands = False  # a command came: from then on the timeout applies
 
@@ -57,13 +61,13 @@ class FreeRun:
             self._began = True
             out.append(self._sample(self._command))
         due = (now_ns - self.start_ns) // self.period_ns - self.plant.steps
-        if due > MAX_BURST:
-            self.dropped += due - MAX_BURST
-            self.start_ns += (due - MAX_BURST) * self.period_ns
-            due = MAX_BURST
-        if self._waiting_since is not None and now_ns - self._waiting_since > self.timeout_ns:
-            self.timed_out = True
+        if due > MAX_BURST:  # (a real arm never skips time; a burst this long is no emulation)
+            raise FellBehindError(f'the emulated arm fell {due} periods behind the wall clock (at '
+                             f'most {MAX_BURST}): this machine is too loaded to emulate it')
         for _ in range(max(due, 0)):
+            begins = self.start_ns + self.plant.steps * self.period_ns  # this period [ns]
+            if self._waiting_since is not None and begins - self._waiting_since >= self.timeout_ns:
+                self.timed_out = True  # from this period on, not from the call (a burst's time)
             applied = self.plant.step(self._torque())
             out.append(self._sample(applied))
         if out and self._waiting_since is None and self._began_commands:

@@ -75,7 +75,7 @@ from fjr_sim import protocol
 from fjr_sim import robot as robots
 from fjr_sim.arm import param_layout
 from fjr_sim.clock import sample_count
-from fjr_sim.free_run import FreeRun
+from fjr_sim.free_run import FellBehindError, FreeRun
 from fjr_sim.markers import DESIRED_PATH, TIP, payload_markers
 from fjr_sim.params import ConfigError
 from fjr_sim.path import PathError
@@ -418,10 +418,14 @@ class PlantNode(Node):
         return False
 
     def _realtime(self):
-        """The arm's thread at a real-time priority, where the system allows (fjr_sim.realtime)."""
+        """The arm's thread at a real-time priority, where the system allows (fjr_sim.realtime).
+
+        True if it is real-time now.
+        """
         why_not = make_realtime()
         if why_not:
             self.get_logger().warning(f'the emulated arm: {why_not}')
+        return not why_not
 
     def _on_tick(self):
         """Mode free, from the arm's thread: `_advance` under the lock."""
@@ -440,9 +444,12 @@ class PlantNode(Node):
             if self.context.ok():
                 raise
             return  # the context was shut down meanwhile (Ctrl-C)
-        if self._free.timed_out and not was_timed_out:
-            self.get_logger().warning(f'no command for {self._timeout:g} s: zero torque')
-        detail = self._plant.runaway()
+        except FellBehindError as error:
+            detail = str(error)  # it stops, as a driver that loses its arm does: no more states
+        else:
+            if self._free.timed_out and not was_timed_out:
+                self.get_logger().warning(f'no command for {self._timeout:g} s: zero torque')
+            detail = self._plant.runaway()
         if detail:
             self._stop_timer()
             self._free = None

@@ -8,6 +8,8 @@ due is decided by FreeRun from the clock, so a late wake-up only makes a burst.
 import threading
 import time
 
+from fjr_sim.realtime import DutyCap
+
 
 class Ticker:
     """Calls `tick()` at `start_ns` + every multiple of `period_ns` (monotonic) until `stop()`.
@@ -19,7 +21,8 @@ class Ticker:
     def __init__(self, period_ns, tick, start_ns, name='ticker', on_start=None):
         self._period_ns, self._tick, self._name = period_ns, tick, name
         self._start_ns = start_ns
-        self._on_start = on_start  # called first in the thread (e.g. fjr_sim.realtime)
+        self._on_start = on_start  # called first in the thread; true: it is real-time now
+        self.cap = None  # a real-time thread's DutyCap (fjr_sim.realtime)
         self._stopping = threading.Event()
         self._thread = None
 
@@ -40,8 +43,8 @@ class Ticker:
             thread.join()
 
     def _run(self):
-        if self._on_start is not None:
-            self._on_start()
+        if self._on_start is not None and self._on_start():
+            self.cap = DutyCap()
         now = time.monotonic_ns()
         deadline = now - (now - self._start_ns) % self._period_ns  # the last boundary
         while not self._stopping.is_set():
@@ -53,4 +56,7 @@ class Ticker:
                 now = time.monotonic_ns()
                 deadline = now - (now - self._start_ns) % self._period_ns
             if not self._stopping.is_set():
+                began = time.monotonic_ns()
                 self._tick()
+                if self.cap is not None:
+                    self.cap.worked(time.monotonic_ns() - began)

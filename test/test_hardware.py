@@ -5,7 +5,9 @@ arm on the wall clock, speaking only the ros2_control topics), the controller an
 supervisor, from the colcon-built workspace, in a ROS domain of this test's own. The task is
 short: the paper's arm, rest to rest over 3 s along a 9th-order polynomial (0.3 of the paper
 path's span; in process its link_fl DLCC is 0.75 kg), the arm starting at rest off the path's
-start. References: the verdict recomputed here from the recording alone (rosbags; the tip by the
+start, at RATE_HZ: an eighth of the README demo's 1 kHz, so that a machine half as fast as
+this one, and loaded, keeps up (a run whose loop did not is a fault, not a verdict).
+References: the verdict recomputed here from the recording alone (rosbags; the tip by the
 two-link forward kinematics and the band by eq. 9, both written out); the in-process study of
 the same task for the guided search.
 """
@@ -32,6 +34,7 @@ from fjr_sim.params import load_config
 
 SPAN = 0.3  # of the paper path's joint span
 DURATION = 3.0  # [s]
+RATE_HZ = 125.0  # the control rate of the emulated arm and the controller [Hz]
 SMOOTHSTEP = {5: 126, 6: -420, 7: 540, 8: -315, 9: 70}  # s⁵ … s⁹ of the 9th-order rest-to-rest
 Q0 = (0.051340167835932315, 1.468115991123032)  # the paper path's start (elbow up) [rad]
 DQ = (0.3319423341329829, 0.1064303444609826)  # its end minus its start [rad]
@@ -46,6 +49,7 @@ def task_overlay(path):
         SPAN * DQ[j] * a / DURATION ** k for k, a in SMOOTHSTEP.items()] for j in range(2)}
     document = {'/**': {'ros__parameters': {
         'path': {'type': 'joint', 'duration': DURATION, 'q': q},
+        'controller': {'rate_hz': RATE_HZ},
         'study': {'name': 'hardware', 'methods': ['link_fl'], 'payload_step': 0.5,
                   'tolerance': 0.25, 'probe_steps': 0, 'max_payload': 4.0}}}}
     path.write_text(yaml.safe_dump(document, sort_keys=False))
@@ -135,6 +139,9 @@ def independent_verdict(summary, folder, config):
     messages = recorded(folder, ['/joint_states', '/fjr/controller/commanded'])
     law = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: m.effort
            for _, m in messages['/fjr/controller/commanded']}
+    # Plan time 0 is the first state the controller answered in the plan; the path begins
+    # approach_s later (not necessarily on a state: its stamps are on the period grid).
+    path_start = min(law) + round(summary['plan']['approach_s'] * 1e9)
     start, end = summary['path_start_stamp_ns'], summary['path_end_stamp_ns']
     r = config.robot
     errors, utilizations = [], []
@@ -144,7 +151,7 @@ def independent_verdict(summary, folder, config):
             continue
         q = dict(zip(m.name, m.position))
         dq = dict(zip(m.name, m.velocity))
-        t = (stamp - start) / 1e9
+        t = min(max((stamp - path_start) / 1e9, 0.0), DURATION)
         s = t / DURATION
         desired = [Q0[j] + SPAN * DQ[j] * sum(a * s ** k for k, a in SMOOTHSTEP.items())
                    for j in range(2)]
@@ -180,7 +187,7 @@ def test_a_run_on_the_emulated_arm_is_carried_out_and_judged(ros_workspace, hard
     assert summary['path_end_stamp_ns'] - summary['path_start_stamp_ns'] >= (
         DURATION - 0.01) * 1e9
     timing = summary['timing']
-    assert timing['states'] > 1000 and timing['latency_p50_ms'] > 0.0
+    assert timing['states'] > DURATION * RATE_HZ and timing['latency_p50_ms'] > 0.0
     config = load_config(PAPER_YAML, tmp_path / 'task.yaml')
     error, utilization = independent_verdict(summary, summary['recording'], config)
     assert error == pytest.approx(verdict['max_tip_error_m'], abs=1e-12)

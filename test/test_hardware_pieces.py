@@ -23,10 +23,12 @@ from fjr_controller.plan import ORDER, Plan, Segment, Stop, utilization
 from fjr_controller.timing import BIN_NS, Timing
 from fjr_controller.trial import evaluate_samples, evaluate_stamped, setup_trial, simulate_fast
 from fjr_dlcc.guided_search import GuidedSearch
+from fjr_dlcc.hardware_run import timing_fault
 from fjr_dlcc.search import search
-from fjr_sim.free_run import FreeRun
+from fjr_sim.free_run import MAX_BURST, FellBehindError, FreeRun
 from fjr_sim.params import ConfigError, load_config
 from fjr_sim.plant import Plant
+from fjr_sim.realtime import DutyCap
 
 REST_TO_REST = REPO / 'config' / 'paper_rest_to_rest.yaml'
 
@@ -161,7 +163,8 @@ def test_the_emulated_arm_is_the_plant_stepped_with_the_commands_held(paper_conf
 
     Reference: a Plant stepped by hand with the same commands, bit for bit; before the first
     command the holding torque; zero torque once states went out unanswered for the timeout
-    (counted from when they went out, not from their stamps: a burst is nobody's to answer).
+    (counted from when they went out, not from their stamps: a burst is nobody's to answer),
+    from the first period that begins the timeout after, even within a burst.
     """
     c = paper_config
     x0 = (0.2, 1.2, 0.2, 1.2, 0.0, 0.0, 0.0, 0.0)
@@ -186,10 +189,14 @@ def test_the_emulated_arm_is_the_plant_stepped_with_the_commands_held(paper_conf
     for _ in range(4):
         reference.step((0.1, 0.2))
     assert not run.timed_out and run.plant.state == reference.state
-    run.advance(1_000 + 20 * period)  # 14 periods after: timed out, zero torque from now
+    run.advance(1_000 + 20 * period)  # 14 periods after: zero torque from the 5th period on
     assert run.timed_out
-    for _ in range(10):
+    reference.step((0.1, 0.2))  # the period that begins 4 periods after they went out
+    for _ in range(9):
         reference.step((0.0, 0.0))
+    assert run.plant.state == reference.state
+    with pytest.raises(FellBehindError, match='fell 1001 periods behind'):  # it would skip time
+        run.advance(1_000 + (20 + MAX_BURST + 1) * period)
     assert run.plant.state == reference.state
 
 
@@ -253,3 +260,42 @@ def test_evaluate_stamped_at_the_samples_is_evaluate_samples(paper_config):
     for name in ('tip', 'tip_d', 'tip_error', 'joint_utilization', 'tau'):
         assert np.array_equal(getattr(stamped, name), getattr(reference, name)), name
     assert stamped.complete
+
+
+def test_a_real_time_loop_that_cannot_keep_up_yields_a_share_of_its_core():
+    """DutyCap: busy all the time, it sleeps a fifth of each window; under its share, never.
+
+    Reference: the share written out: 50 ms of work at most 0.8 of the wall time, so 12.5 ms of
+    sleep per window; a clock that only the work and the sleeps advance.
+    """
+    now = [0]
+
+    def sleep(s):
+        now[0] += round(s * 1e9)
+
+    cap = DutyCap(share=0.8, window_ns=50_000_000, clock=lambda: now[0], sleep=sleep)
+    for _ in range(100):  # 100 ms of 1 ms ticks back to back
+        now[0] += 1_000_000
+        cap.worked(1_000_000)
+    assert cap.yielded_ns == 2 * 12_500_000
+    assert now[0] == 100_000_000 + 25_000_000
+    light = DutyCap(share=0.8, window_ns=50_000_000, clock=lambda: now[0], sleep=sleep)
+    for _ in range(100):  # 0.7 ms of work per 1 ms
+        now[0] += 1_000_000
+        light.worked(700_000)
+    assert light.yielded_ns == 0
+
+
+def test_a_run_whose_loop_did_not_keep_up_is_no_verdict():
+    """timing_fault: over the share of late answers or the p99 bound, or no timing: a reason.
+
+    Reference: the bounds written out (1 ms period: 10 % of the states, p99 3 ms).
+    """
+    period = 1_000_000
+    kept_up = {'states': 8000, 'unanswered_share': 0.05, 'latency_p99_ms': 1.5}
+    assert timing_fault(kept_up, period, 0.1, 3.0) == ''
+    assert 'did not keep up: 54.0%' in timing_fault({**kept_up, 'unanswered_share': 0.54},
+                                                    period, 0.1, 3.0)
+    assert 'latency p99 39.4 ms' in timing_fault({**kept_up, 'latency_p99_ms': 39.4}, period,
+                                                 0.1, 3.0)
+    assert 'no timing' in timing_fault({}, period, 0.1, 3.0)

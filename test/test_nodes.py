@@ -199,8 +199,11 @@ def test_mode_free_runs_an_emulated_arm_on_the_wall_clock(ros_nodes, ros_probe, 
     assert probe.spin_until(lambda: len(states) > pushed and states[-1].effort[2] == 0.0
                             and states[-1].velocity[2] > 0.0, 10), 'no zero torque after 0.2 s'
     stopped = next(k for k in range(pushed, len(states)) if states[k].effort[2] == 0.0)
-    held = (stamps_of(states)[stopped] - stamps_of(states)[pushed]) / 1e9
-    assert 0.2 <= held <= 0.2 + 2e-3, held
+    held_ns = stamps_of(states)[stopped] - stamps_of(states)[pushed]
+    # From the state's stamp: at least the timeout and the period it was applied over; at most
+    # that and the time the state took to go out (the emulator late under load makes a burst).
+    assert 200_000_000 + period <= held_ns <= 250_000_000, held_ns
+    held = held_ns / 1e9
     assert clock == []
     report(pytestconfig, f'\nmode free: the command held {held:.3f} s, then zero torque')
 

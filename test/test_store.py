@@ -22,7 +22,7 @@ import yaml
 
 from fjr_controller.trial import run_trial
 from fjr_dlcc import cli, study
-from fjr_dlcc.store import OutputFolderError, claim
+from fjr_dlcc.store import OutputFolderError, claim, session_folder
 from fjr_sim import files
 
 REPO = Path(__file__).resolve().parent.parent
@@ -254,3 +254,16 @@ def test_fresh_removes_nothing_when_a_study_runs_inside_the_folder(paper_config,
             claim(tmp_path, paper_config, fresh=True, kind='pole sweep -5')
     assert sorted(p.name for p in tmp_path.iterdir()) == ['poles_-5', 'study.lock',
                                                           'summary.json']
+
+
+def test_each_hardware_session_records_into_a_new_folder(tmp_path):
+    """session_folder: named by the UTC time; a second one in the same second gets `_1`.
+
+    Reference: the name written out for a fixed time (2026-12-17 14:00:00 UTC).
+    """
+    now = 1797516000.0
+    first, second = session_folder(tmp_path, now), session_folder(tmp_path, now)
+    assert first.name == 'session_2026_12_17-14_00_00' and second.name == first.name + '_1'
+    assert first.is_dir() and second.is_dir()
+    with pytest.raises(OutputFolderError, match='bags folder'):
+        session_folder(tmp_path / 'missing' / 'deeper', now)
