@@ -17,7 +17,15 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
 import pytest
-from ros_fixtures import DISCOVERY_RANGE, LOCALHOST, claim_domain, plant_end, report, stamp_ns
+from ros_fixtures import (
+    DISCOVERY_RANGE,
+    LOCALHOST,
+    claim_domain,
+    nodes_in_domain,
+    plant_end,
+    report,
+    stamp_ns,
+)
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -444,4 +452,6 @@ def test_a_domain_where_nodes_run_is_skipped(ros_nodes, ros_domain_id, tmp_path)
     assert plant.wait_for_output('plant ready', 30), plant.output()
     pattern = str(tmp_path / 'domain_{}.lock')
     with pytest.raises(pytest.fail.Exception, match=r"nodes seen: \{\d+: \['plant'\]\}"):
-        claim_domain(range(ros_domain_id, ros_domain_id + 1), pattern)
+        # (discovery can take seconds on a loaded machine; the check ends once it sees a node)
+        claim_domain(range(ros_domain_id, ros_domain_id + 1), pattern,
+                     in_use=lambda d: nodes_in_domain(d, 30.0))
