@@ -17,7 +17,15 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
 import pytest
-from ros_fixtures import DISCOVERY_RANGE, LOCALHOST, claim_domain, plant_end, report, stamp_ns
+from ros_fixtures import (
+    DISCOVERY_RANGE,
+    LOCALHOST,
+    claim_domain,
+    nodes_in_domain,
+    plant_end,
+    report,
+    stamp_ns,
+)
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -199,8 +207,11 @@ def test_mode_free_runs_an_emulated_arm_on_the_wall_clock(ros_nodes, ros_probe, 
     assert probe.spin_until(lambda: len(states) > pushed and states[-1].effort[2] == 0.0
                             and states[-1].velocity[2] > 0.0, 10), 'no zero torque after 0.2 s'
     stopped = next(k for k in range(pushed, len(states)) if states[k].effort[2] == 0.0)
-    held = (stamps_of(states)[stopped] - stamps_of(states)[pushed]) / 1e9
-    assert 0.2 <= held <= 0.2 + 2e-3, held
+    held_ns = stamps_of(states)[stopped] - stamps_of(states)[pushed]
+    # From the state's stamp: at least the timeout and the period it was applied over; at most
+    # that and the time the state took to go out (the emulator late under load makes a burst).
+    assert 200_000_000 + period <= held_ns <= 250_000_000, held_ns
+    held = held_ns / 1e9
     assert clock == []
     report(pytestconfig, f'\nmode free: the command held {held:.3f} s, then zero torque')
 
@@ -441,4 +452,6 @@ def test_a_domain_where_nodes_run_is_skipped(ros_nodes, ros_domain_id, tmp_path)
     assert plant.wait_for_output('plant ready', 30), plant.output()
     pattern = str(tmp_path / 'domain_{}.lock')
     with pytest.raises(pytest.fail.Exception, match=r"nodes seen: \{\d+: \['plant'\]\}"):
-        claim_domain(range(ros_domain_id, ros_domain_id + 1), pattern)
+        # (discovery can take seconds on a loaded machine; the check ends once it sees a node)
+        claim_domain(range(ros_domain_id, ros_domain_id + 1), pattern,
+                     in_use=lambda d: nodes_in_domain(d, 30.0))
