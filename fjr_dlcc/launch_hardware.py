@@ -9,7 +9,7 @@ domain (docs/hardware.md). `--emulated` starts fjr's emulated arm too (the plant
 free: a simulated arm on the wall clock, at rest at `--rest-pose`), which the supervisor
 "mounts" payloads on. Each process is started as `ros2 run fjr <exe>` would (fjr_dlcc
 .launch_study), with the same parameters files, and watched; the supervisor reads stdin (the
-masses mounted, with --search). `ros2 launch` equivalent: README, "On a real arm".
+masses mounted, with --search). The `ros2 run` equivalent: docs/hardware.md, section 5.
 
 Exit codes: the supervisor's (0 carried out, 1 aborted, 2 bad input, 128 + n signal n), 1 if
 another process of the run died, 2 on bad arguments.

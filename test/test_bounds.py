@@ -217,7 +217,7 @@ def test_floats_with_an_exponent_are_numbers(tmp_path):
 
 
 def test_the_yaml_numbers_are_rcls(tmp_path, ros_domain_id, monkeypatch):
-    """load_yaml reads every scalar below as rclpy's node reads the same params file.
+    """load_yaml reads every scalar below as rclpy's node reads the same params file (`y`: a bool).
 
     Reference: rclpy 7.1.6's parameter overrides of a node given `--params-file` (parsed by
     rcl_yaml_param_parser). Where the two differ they both refuse the value as a config number:
@@ -227,7 +227,7 @@ def test_the_yaml_numbers_are_rcls(tmp_path, ros_domain_id, monkeypatch):
     from rclpy.context import Context
 
     scalars = (*FLOATS, '10', '-3', '0x1F', '010', '+12', '1_000', '1:30', '0b101', '1_000.5',
-               '.inf', 'true', 'abc')
+               '.inf', 'true', 'abc', 'y', 'N', 'yes', 'off', 'x')
     params = {f'p{i}': text for i, text in enumerate(scalars)}
     path = overlay(tmp_path, '\n'.join(f'{k}: {v}' for k, v in params.items()))
     mine = load_yaml(path.read_text())['/**']['ros__parameters']
@@ -255,7 +255,8 @@ def test_pyyaml_alone_reads_them_as_strings_and_dump_yaml_quotes_such_strings():
     """
     assert yaml.safe_load('a: 1.0e12') == {'a': '1.0e12'}
     assert yaml.safe_dump({'name': '1e5'}) == 'name: 1e5\n'
-    data = {'name': '1e5', 'x': [1e20, 2.5e-3, 1e-300, 10, '010', '1_000', True, 'tip']}
+    data = {'name': '1e5', 'x': [1e20, 2.5e-3, 1e-300, 10, '010', '1_000', True, 'tip'],
+            'coordinates': ['x', 'y'], 'letter': 'N'}  # (rcl reads a bare y or N as a bool)
     text = dump_yaml(data)
     assert "name: '1e5'" in text and load_yaml(text) == data
 

@@ -3,7 +3,7 @@
 It sets up (the .venv exists already when this suite runs under `bash run.sh test`), builds the
 package with colcon, runs the study over ROS in three processes and leaves the report and the
 recordings where it prints. A reduced study (one method, coarse search) keeps it to ~30 s; the
-full default study over ROS is compared with the in-process one in test_ros_study.
+paper's four laws over ROS are compared with the in-process study in test_ros_study.
 """
 
 import os

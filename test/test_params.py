@@ -11,7 +11,6 @@ import re
 import xml.etree.ElementTree as ET
 
 import pytest
-import yaml
 
 from fjr_controller.spec import ControllerSpec
 from fjr_dlcc.spec import StudySpec
@@ -30,6 +29,7 @@ from fjr_sim.params import (
     config_from_dict,
     load_config,
 )
+from fjr_sim.params_yaml import dump_yaml
 from fjr_sim.robot import parameters
 
 REPO = Path(__file__).resolve().parent.parent
@@ -172,7 +172,8 @@ def test_valid_values_are_accepted(paper_config):
 
 def _write(tmp_path, params, name='config.yaml'):
     path = tmp_path / name
-    path.write_text(yaml.safe_dump({'/**': {'ros__parameters': params}}, allow_unicode=True))
+    # (dump_yaml: a bare `y`, as in task.tip_coordinates, is a boolean to rcl and load_config)
+    path.write_text(dump_yaml({'/**': {'ros__parameters': params}}, allow_unicode=True))
     return path
 
 

@@ -1,13 +1,12 @@
 """The DLCC study over ROS 2 (plant, controller, supervisor as processes) equals the pure study.
 
 `python -m fjr_dlcc.launch_study` runs once per configuration (module fixture `study_runs`) with
-the colcon-built workspace: a reduced study (two methods, coarse search: a fast check), a study
+the colcon-built workspace: the paper's study (its four laws, on a coarse search), a study
 whose every trial diverges (the early-end path of the lockstep), one whose law refuses (its
 non-finite torque reported by the controller, the trial stopped by the supervisor), a short
-robust study (the model
-without the payload, plant error, noise, quantization and delay, two drawn plants), then
-the full default study of config/paper.yaml. The same study runs in this process
-(fjr_dlcc.study.run_and_report) as the reference. Exact equality is expected throughout: both
+robust study (the model without the payload, plant error, noise, quantization and delay, two
+drawn plants). The same study runs in this process (fjr_dlcc.study.run_and_report) as the
+reference. Exact equality is expected throughout: both
 sides call the same functions at the same integer-nanosecond sample times.
 
 Each recording is then checked on its own: it opens with the independent `rosbags` reader and
@@ -60,11 +59,12 @@ TOPIC_TYPES = {
     '/clock': 'rosgraph_msgs/msg/Clock',
     '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
 }
-# Changes to config/paper.yaml per study (section -> fields); 'paper' is the file as it is.
+# Changes to config/paper.yaml per study (section -> fields).
 STUDY_CHANGES = {
-    # A fast first check: two methods, a coarse search.
-    'reduced': {'study': {'methods': ['link_fl', 'feedforward'], 'payload_step': 0.5,
-                          'tolerance': 0.25, 'probe_steps': 1}},
+    # The paper's four laws on its arm and path, on a coarse search (0.5 kg steps, 0.25 kg):
+    # every trial over ROS equals the in-process one; the full search of `bash run.sh study`
+    # runs the same trials at more payloads (its search is checked in process, test_search).
+    'paper': {'study': {'payload_step': 0.5, 'tolerance': 0.25, 'probe_steps': 1}},
     # Every trial ends as diverged (rotor speed over 0.05 rad/s near t = 2.26 s): 8 trials.
     'diverging': {'plant': {'runaway_speed': 0.05},
                   'study': {'payload_step': 0.5, 'tolerance': 0.25, 'probe_steps': 1,
@@ -85,7 +85,6 @@ STUDY_CHANGES = {
                'robust': {'draws': 2, 'seed': 4, 'K': 0.1, 'Jr': 0.1},
                'study': {'name': 'robust', 'methods': ['link_fl'], 'payload_step': 0.5,
                          'tolerance': 0.1, 'probe_steps': 0}},
-    'paper': {},
 }
 STUDIES = tuple(STUDY_CHANGES)
 
