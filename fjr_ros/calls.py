@@ -16,6 +16,7 @@ from std_srvs.srv import Trigger
 
 PING_S = 1.5  # wait for a node's get_parameters answer before it counts as not answering [s]
 SERVICE_TIMEOUT_S = 10.0  # longest wait for a service answer from a node that answers pings
+MATCH_POLL_S = 0.05  # how often a client made just now looks whether its service is matched [s]
 
 
 class CallError(RuntimeError):
@@ -87,10 +88,24 @@ class NodeCalls:
                                 f'{self._activity()}')
         return future.result()
 
+    def call(self, client, request, what, role):
+        """The response of `role`'s node to `request` on `client`, sent once it is matched.
+
+        A request sent before the client has discovered the service is lost (the answer never
+        comes), so a client made just now waits for it, at most SERVICE_TIMEOUT_S.
+        """
+        deadline = time.monotonic() + SERVICE_TIMEOUT_S
+        while not client.service_is_ready():  # (rclpy's wait_for_service sleeps 0.25 s a look)
+            self._check_signals()
+            time.sleep(MATCH_POLL_S)
+            if time.monotonic() >= deadline:
+                raise CallError(f'{what}: no service {client.srv_name} within '
+                                f'{SERVICE_TIMEOUT_S:g} s {self._activity()}')
+        return self.wait(client.call_async(request), what, role)
+
     def trigger(self, role, service, what):
         """Call std_srvs/Trigger `service` of `role`; (success, message)."""
-        response = self.wait(self._client(role, Trigger, service).call_async(Trigger.Request()),
-                             what, role)
+        response = self.call(self._client(role, Trigger, service), Trigger.Request(), what, role)
         return response.success, response.message
 
     def set_atomically(self, role, parameters, what):
@@ -98,13 +113,12 @@ class NodeCalls:
         request = SetParametersAtomically.Request(
             parameters=[p.to_parameter_msg() for p in parameters])
         client = self._client(role, SetParametersAtomically, 'set_parameters_atomically')
-        result = self.wait(client.call_async(request), what, role).result
+        result = self.call(client, request, what, role).result
         if not result.successful:
             raise CallError(f'{what} refused: {result.reason}')
 
     def get(self, role, names, what):
         """{name: value} of `role`'s parameters `names` (None for an unset one)."""
-        client = self._ping[role]
-        response = self.wait(client.call_async(GetParameters.Request(names=list(names))), what,
+        response = self.call(self._ping[role], GetParameters.Request(names=list(names)), what,
                              role)
         return {n: parameter_value_to_python(v) for n, v in zip(names, response.values)}

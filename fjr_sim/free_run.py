@@ -8,12 +8,14 @@ and its driver publishes a stamped state every period. FreeRun is that, around f
   by now (one fixed period each, never the measured wall time: a late timer makes a burst of
   states, as a driver that stalled and caught up does) and returns them to publish, each
   stamped with its due time (the driver's clock);
-* the command: the last one received is held (zero-order hold); before the first one, the
-  torque that holds the arm at rest where it started (its brakes, in effect); zero torque over
-  every period that begins `timeout_ns` or more after a state went out with no command since
-  (the hardware interface's
-  command timeout: states the emulator could not publish in time, a burst, are nobody's to
-  answer, so they do not count against the controller);
+* the command: the last one received when a period begins is held over it (zero-order hold;
+  `prepare` integrates the next period as a state goes out, so that the state after it is
+  ready at its due time, and a command arriving during a period acts from the next, as
+  ros2_control's read, update, write cycle has it); before the first one, the torque that
+  holds the arm at rest where it started (its brakes, in effect); zero torque over every
+  period that begins `timeout_ns` or more after a state went out with no command since (the
+  hardware interface's command timeout: states the emulator could not publish in time, a
+  burst, are nobody's to answer, so they do not count against the controller);
 * the payload is what is mounted: the plant's truth, unknown to the controller.
 """
 
@@ -46,6 +48,8 @@ class FreeRun:
         self.timed_out = False  # the torque is zero since the command timeout
         self._began = False  # the state at start was published
         self._began_commands = False  # a command came: from then on the timeout applies
+        self._published = 0  # periods whose state went out
+        self._ahead = None  # the next period's Sample, integrated ahead by prepare()
 
     def command(self, tau):
         """A command `tau` [N·m] arrived: held from the next period on."""
@@ -55,24 +59,43 @@ class FreeRun:
         self.timed_out = False
 
     def advance(self, now_ns):
-        """The Samples of every period due by `now_ns` (the state at start first, once)."""
+        """The Samples of every period due by `now_ns` (the state at start first, once).
+
+        A period `prepare` integrated already is the first of them.
+        """
         out = []
         if not self._began:
             self._began = True
             out.append(self._sample(self._command))
-        due = (now_ns - self.start_ns) // self.period_ns - self.plant.steps
+        due = (now_ns - self.start_ns) // self.period_ns - self._published
         if due > MAX_BURST:  # (a real arm never skips time; a burst this long is no emulation)
-            raise FellBehindError(f'the emulated arm fell {due} periods behind the wall clock (at '
-                             f'most {MAX_BURST}): this machine is too loaded to emulate it')
+            raise FellBehindError(f'the emulated arm fell {due} periods behind the wall clock '
+                                  f'(at most {MAX_BURST}): this machine is too loaded to '
+                                  'emulate it')
         for _ in range(max(due, 0)):
-            begins = self.start_ns + self.plant.steps * self.period_ns  # this period [ns]
-            if self._waiting_since is not None and begins - self._waiting_since >= self.timeout_ns:
-                self.timed_out = True  # from this period on, not from the call (a burst's time)
-            applied = self.plant.step(self._torque())
-            out.append(self._sample(applied))
+            out.append(self._ahead or self._integrate())
+            self._ahead = None
+            self._published += 1
         if out and self._waiting_since is None and self._began_commands:
             self._waiting_since = now_ns  # these go out now
         return out
+
+    def prepare(self):
+        """Integrate the next period now, under the command held now (from its start on).
+
+        Called as a state goes out, it makes the next one ready at its due time, as a driver
+        reads its sensors at the tick: a command that arrives during the period acts from the
+        next one (what ros2_control's read, update, write cycle does).
+        """
+        if self._ahead is None:
+            self._ahead = self._integrate()
+
+    def _integrate(self):
+        """The Sample of the plant's next period under the command held."""
+        begins = self.start_ns + self.plant.steps * self.period_ns  # this period [ns]
+        if self._waiting_since is not None and begins - self._waiting_since >= self.timeout_ns:
+            self.timed_out = True  # from this period on, not from the call (a burst's time)
+        return self._sample(self.plant.step(self._torque()))
 
     def _torque(self):
         return tuple(0.0 for _ in self._command) if self.timed_out else self._command

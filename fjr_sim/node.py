@@ -450,6 +450,8 @@ class PlantNode(Node):
             if self._free.timed_out and not was_timed_out:
                 self.get_logger().warning(f'no command for {self._timeout:g} s: zero torque')
             detail = self._plant.runaway()
+            if not detail:
+                self._free.prepare()  # the next state, ready when it is due
         if detail:
             self._stop_timer()
             self._free = None

@@ -10,6 +10,8 @@ import time
 
 from fjr_sim.realtime import DutyCap
 
+SPIN_NS = 150_000  # the last part of each wait spent spinning, not sleeping [ns]
+
 
 class Ticker:
     """Calls `tick()` at `start_ns` + every multiple of `period_ns` (monotonic) until `stop()`.
@@ -50,8 +52,11 @@ class Ticker:
         while not self._stopping.is_set():
             deadline += self._period_ns
             wait = deadline - time.monotonic_ns()
+            if wait > SPIN_NS:
+                self._stopping.wait((wait - SPIN_NS) / 1e9)
             if wait > 0:
-                self._stopping.wait(wait / 1e9)
+                while time.monotonic_ns() < deadline:  # spun: a wake-up is often that late
+                    pass
             elif -wait > 100 * self._period_ns:  # far behind: catch up in one tick
                 now = time.monotonic_ns()
                 deadline = now - (now - self._start_ns) % self._period_ns

@@ -198,6 +198,16 @@ def test_the_emulated_arm_is_the_plant_stepped_with_the_commands_held(paper_conf
     with pytest.raises(FellBehindError, match='fell 1001 periods behind'):  # it would skip time
         run.advance(1_000 + (20 + MAX_BURST + 1) * period)
     assert run.plant.state == reference.state
+    # As a state goes out, the next period is integrated under the command held then: one that
+    # arrives during the period acts from the next (ros2_control's read, update, write).
+    ahead, reference = FreeRun(plant(), period, 0, (0.01, -0.01), 5 * period), plant()
+    ahead.advance(0)
+    ahead.prepare()
+    ahead.command((0.1, 0.2))
+    assert [s.applied for s in ahead.advance(2 * period)] == [(0.01, -0.01), (0.1, 0.2)]
+    reference.step((0.01, -0.01))
+    reference.step((0.1, 0.2))
+    assert ahead.plant.state == reference.state
 
 
 def test_timing_percentiles_and_counts():
