@@ -49,7 +49,12 @@ from std_msgs.msg import Float64MultiArray
 
 from fjr_controller.plan import Plan
 from fjr_controller.trial import setup_trial
-from fjr_dlcc.cdr import decode_diagnostic_array, decode_frame_id, decode_joint_state
+from fjr_dlcc.cdr import (
+    DecodeError,
+    decode_diagnostic_array,
+    decode_frame_id,
+    decode_joint_state,
+)
 from fjr_dlcc.guards import TrialError
 from fjr_dlcc.guided_search import GuidedSearch
 from fjr_dlcc.hardware_run import (
@@ -106,6 +111,14 @@ class AbortedError(RuntimeError):
     def __init__(self, message, safety=False):
         super().__init__(message)
         self.safety = safety
+
+
+def _tag(raw):
+    """The generation tag of a serialized law-torque message ('' if it is not one)."""
+    try:
+        return decode_frame_id(raw)
+    except DecodeError:
+        return ''
 
 
 class HardwareSupervisor(Node):
@@ -187,8 +200,7 @@ class HardwareSupervisor(Node):
                 getattr(self._capture, field).append((time.time_ns(), raw))
 
     def _on_commanded(self, raw):
-        if decode_frame_id(raw) == self._plan_tag:
-            self._keep('commanded', raw)
+        self._keep('commanded', raw)  # (the plan's generation is kept once its tag is known)
 
     def _on_diagnostics(self, raw):
         kept = False
@@ -305,6 +317,7 @@ class HardwareSupervisor(Node):
             raise InputError(f'{COMMAND_TOPIC} is also published by {", ".join(foreign)}: '
                              'stop it before a run')
         plan, captured, aborted, safety = None, Captured([], [], [], []), '', False
+        self._plan_tag = ''
         try:
             self.follow(config, payload, 'hold')
             q_start = self.at_rest(joints, rotors)
@@ -328,6 +341,10 @@ class HardwareSupervisor(Node):
             self.hold(config, payload)
         finally:
             self._stop_capture()
+        # The law's torques of the plan's generation only: its first ones may come before the
+        # reset's status names its tag, and plan time 0 is the first of them.
+        captured = captured._replace(commanded=[
+            entry for entry in captured.commanded if _tag(entry[1]) == self._plan_tag])
         if aborted:
             self.get_logger().error(f'run {index} aborted: {aborted}')
         summary = self._finish_run(setup, plan, captured, aborted, joints, rotors, index)

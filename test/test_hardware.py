@@ -188,6 +188,9 @@ def test_a_run_on_the_emulated_arm_is_carried_out_and_judged(ros_workspace, hard
         DURATION - 0.01) * 1e9
     timing = summary['timing']
     assert timing['states'] > DURATION * RATE_HZ and timing['latency_p50_ms'] > 0.0
+    if passes:  # the model is exact: link_fl tracks within micrometres (0.004 mm measured); a
+        # plan time off by the reset's round trip (first law torques lost) showed as 2.3 mm
+        assert verdict['max_tip_error_m'] < 5e-4, verdict
     config = load_config(PAPER_YAML, tmp_path / 'task.yaml')
     error, utilization = independent_verdict(summary, summary['recording'], config)
     assert error == pytest.approx(verdict['max_tip_error_m'], abs=1e-12)
