@@ -110,7 +110,8 @@ case "$job" in
   hardware-demo)  # the hardware flow against fjr's emulated arm, the guided search included
     workspace
     exec python -m fjr_dlcc.launch_hardware --config config/paper.yaml \
-      --config config/paper_rest_to_rest.yaml --emulated --rest-pose 0.10,1.42 --search \
+      --config config/paper_rest_to_rest.yaml --config config/hardware_demo.yaml --emulated \
+      --rest-pose 0.10,1.42 --search \
       --out results/hardware_demo --bags bags/hardware_demo "$@"
     ;;
   *)
