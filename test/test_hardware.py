@@ -165,14 +165,30 @@ def independent_verdict(summary, folder, config):
     return max(errors), max(utilizations)
 
 
-@pytest.mark.parametrize(('payload', 'passes'), [(0.5, True), (1.0, False)])
+@pytest.fixture
+def cpu_hogs(request):
+    """With `hog`, a busy loop on every core for the test (stopped by pid after it)."""
+    hogs = [subprocess.Popen([sys.executable, '-c', 'while True: pass'])
+            for _ in range(os.cpu_count() if request.param else 0)]
+    try:
+        yield len(hogs)
+    finally:
+        for hog in hogs:
+            hog.kill()
+            hog.wait()
+
+
+@pytest.mark.parametrize(('payload', 'passes', 'cpu_hogs'),
+                         [(0.5, True, False), (1.0, False, False), (0.5, True, True)],
+                         indirect=['cpu_hogs'], ids=['0.5 kg', '1.0 kg', '0.5 kg, CPU hog'])
 def test_a_run_on_the_emulated_arm_is_carried_out_and_judged(ros_workspace, hardware_domain,
                                                              tmp_path, payload, passes,
-                                                             pytestconfig):
+                                                             cpu_hogs, pytestconfig):
     """Approach from rest off the path, the path, the stop: exit 0, a verdict, a bag.
 
     0.5 kg passes, 1.0 kg (a third over the DLCC) fails on the actuator; the summary's verdict
-    equals the one computed here from the recording alone, to 1e-12.
+    equals the one computed here from the recording alone, to 1e-12. 0.5 kg passes too with a
+    busy loop on every core (the controller and the emulated arm are real-time, where allowed).
     """
     run = Launch(ros_workspace, hardware_domain, tmp_path, '--payload', repr(payload))
     code = run.finish()
@@ -198,8 +214,9 @@ def test_a_run_on_the_emulated_arm_is_carried_out_and_judged(ros_workspace, hard
     topics = recorded(summary['recording'], ['/tf', '/robot_description'])
     assert topics['/tf'] and topics['/robot_description']
     pytestconfig.pluginmanager.get_plugin('terminalreporter').write_line(
-        f'\nemulated arm, {payload} kg: passed {summary["passed"]}, max utilization '
-        f'{verdict["max_utilization"]:.3f}, tip error {verdict["max_tip_error_m"] * 1e3:.3f} '
+        f'\nemulated arm, {payload} kg, {cpu_hogs} CPU hogs: passed {summary["passed"]}, max '
+        f'utilization {verdict["max_utilization"]:.3f}, tip error '
+        f'{verdict["max_tip_error_m"] * 1e3:.3f} '
         f'mm, latency p50/p99 {timing["latency_p50_ms"]:.3f}/{timing["latency_p99_ms"]:.3f} '
         f'ms, unanswered within the period {timing["unanswered_share"]:.1%}')
 
