@@ -7,7 +7,7 @@ paper's arm: its analytic path and the same path by numerical inverse kinematics
 given), side by side in this process, best of --runs rounds after a warm-up (which compiles,
 or loads from the disk cache); each round runs every measurement of an arm once, in turn:
 
-- reference: the path's joint reference at every control sample (fjr_controller.reference.
+- reference: the path's joint reference at every control sample (fjr_sim.reference.
   CachedReference: inverse kinematics and its checks, the desired tips and rotations), built
   from a new path object each run (the solver's compiled Functions are built once per process);
 - trial: one trial with the reference cached (fjr_controller.trial.run_trial: the compiled engine
@@ -29,11 +29,11 @@ import time
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from fjr_controller.reference import CachedReference, desired_path, path_reference  # noqa: E402
 from fjr_controller.trial import run_trial  # noqa: E402
 from fjr_dlcc.study import method_config  # noqa: E402
 from fjr_sim.ik import task_solver  # noqa: E402
 from fjr_sim.params import load_config  # noqa: E402
+from fjr_sim.reference import CachedReference, desired_path, path_reference  # noqa: E402
 
 ARMS = (
     ('paper arm (2 joints; x, y)', 'paper.yaml', None),

@@ -24,10 +24,10 @@ import time
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from fjr_controller.reference import CachedReference, desired_path  # noqa: E402
 from fjr_controller.trial import run_trial  # noqa: E402
 from fjr_sim import robot as robots  # noqa: E402
 from fjr_sim.params import load_config  # noqa: E402
+from fjr_sim.reference import CachedReference, desired_path  # noqa: E402
 
 PRESETS = ('paper.yaml', 'puma560.yaml')
 

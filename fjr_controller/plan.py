@@ -24,11 +24,11 @@ import math
 
 import numpy as np
 
-from fjr_controller.reference import path_reference
 from fjr_sim import robot as robots
 from fjr_sim.arm import param_layout
 from fjr_sim.motor_band import band
 from fjr_sim.path import JointReference, PathError
+from fjr_sim.reference import path_reference
 from fjr_sim.state import link_angles, link_speeds
 
 DEGREE = 9  # matches q, q̇, q̈, q⃛, q⁗ at both ends

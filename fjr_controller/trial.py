@@ -22,7 +22,6 @@ from fjr_controller import engine
 from fjr_controller.gains import resolve_gains
 from fjr_controller.laws import LAWS
 from fjr_controller.predictor import Predictor
-from fjr_controller.reference import path_reference
 from fjr_controller.verdict import evaluate, summary
 from fjr_sim import files
 from fjr_sim import robot as robots
@@ -33,6 +32,7 @@ from fjr_sim.motor_band import band
 from fjr_sim.params import ConfigError, load_config
 from fjr_sim.path import PathError
 from fjr_sim.plant import Plant, divergence_reason, first_runaway, runaway_reason
+from fjr_sim.reference import path_reference
 from fjr_sim.sensing import scaled_noise
 from fjr_sim.state import link_angles, rotor_speeds, state_names
 from fjr_sim.truth import draw_config
@@ -70,7 +70,7 @@ class TrialSetup(NamedTuple):
     payload: float  # true payload [kg]
     model_payload: float  # payload in the controller's model [kg]
     gains: tuple
-    reference: object  # fjr_controller.reference.CachedReference
+    reference: object  # fjr_sim.reference.CachedReference
     law: Controller
     x0: tuple  # initial state (fjr_sim.state layout)
     period_ns: int

@@ -23,8 +23,8 @@ import math
 
 import numpy as np
 
-from fjr_controller.reference import path_reference
 from fjr_sim import robot as robots
+from fjr_sim.reference import path_reference
 
 UNLOADED = 1e-10  # [N·m/kg] a joint loaded less than this by 1 kg of payload imposes no limit
 

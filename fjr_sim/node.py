@@ -54,7 +54,6 @@ from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
-from fjr_controller.reference import desired_path, path_reference
 from fjr_ros.graph import UNNAMED, publisher_names
 from fjr_ros.loop import SubscriptionLoop
 from fjr_ros.main import log_discovery_range, run
@@ -81,6 +80,7 @@ from fjr_sim.params import ConfigError
 from fjr_sim.path import PathError
 from fjr_sim.plant import Plant, divergence_reason
 from fjr_sim.realtime import make_realtime
+from fjr_sim.reference import desired_path, path_reference
 from fjr_sim.state import joint_state_names, state_slices
 from fjr_sim.ticker import Ticker
 from fjr_sim.topics import (

@@ -42,10 +42,10 @@ import tempfile
 import xml.etree.ElementTree as ET
 from xml.sax.saxutils import quoteattr
 
-from fjr_controller.reference import desired_path
 from fjr_sim import files
 from fjr_sim.params import ConfigError, load_config
 from fjr_sim.path import PathError
+from fjr_sim.reference import desired_path
 from fjr_sim.robot import robot_chain
 from fjr_sim.state import rotor_names
 from fjr_sim.topics import COMMAND_TOPIC

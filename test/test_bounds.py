@@ -21,12 +21,12 @@ import numpy as np
 import pytest
 import yaml
 
-from fjr_controller.reference import CachedReference, desired_path, path_reference
 from fjr_dlcc import cli, parallel
 from fjr_sim import robot as robots
 from fjr_sim.limits import MAX_CONFIG_BYTES, MAX_URDF_BYTES
 from fjr_sim.params import ConfigError, load_config
 from fjr_sim.params_yaml import dump_yaml, load_yaml
+from fjr_sim.reference import CachedReference, desired_path, path_reference
 from fjr_sim.state import ORDERS_KEPT, JointNameError, JointOrders, joint_indices
 from fjr_sim.urdf import UrdfError, load_chain
 

@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 from scipy.interpolate import BSpline
 
-from fjr_controller.reference import desired_path
 from fjr_dlcc.tradeoffs import with_duration
 from fjr_sim import bspline
 from fjr_sim.params import ConfigError, load_config
 from fjr_sim.params_yaml import dump_yaml
 from fjr_sim.path import BSplinePath
+from fjr_sim.reference import desired_path
 
 
 @pytest.mark.parametrize('degree', [5, 6, 9])

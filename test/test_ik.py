@@ -19,7 +19,6 @@ import pytest
 from reference.dh_chain import dh_pose
 from reference.presets import make_urdfs
 
-from fjr_controller.reference import CachedReference, desired_path, path_reference
 from fjr_controller.trial import run_trial
 from fjr_sim import robot as robots
 from fjr_sim.clock import sample_count, sample_time
@@ -27,6 +26,7 @@ from fjr_sim.ik import arm_pose
 from fjr_sim.kinematics import cos_sin_jets, inverse_jet
 from fjr_sim.params import COORDINATES, ConfigError, load_config
 from fjr_sim.path import PathError, TaskPath
+from fjr_sim.reference import CachedReference, desired_path, path_reference
 
 PERIOD_NS = 1_000_000
 PLANAR3 = REPO / 'config' / 'planar3_cartesian.yaml'

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from fjr_controller.reference import desired_path
 from fjr_sim.kinematics import KinematicsError, forward, inverse, inverse_jet, jacobian
+from fjr_sim.reference import desired_path
 
 ORDER = 4
 

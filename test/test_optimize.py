@@ -21,7 +21,6 @@ from conftest import PAPER_YAML, REPO
 import numpy as np
 import pytest
 
-from fjr_controller.reference import desired_path
 from fjr_dlcc import open_loop, optimize, task_spec
 from fjr_dlcc.flat_band import FlatBand
 from fjr_dlcc.payload_nlp import PayloadRange, Solution, kkt_residuals, unloaded
@@ -30,6 +29,7 @@ from fjr_sim import robot as robots
 from fjr_sim.arm import param_layout
 from fjr_sim.params import COORDINATES, ConfigError, config_from_dict, load_config
 from fjr_sim.params_yaml import dump_yaml, load_yaml
+from fjr_sim.reference import desired_path
 from fjr_sim.replay import replay
 from fjr_sim.state import rotor_speeds
 

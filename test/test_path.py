@@ -12,13 +12,13 @@ from conftest import REPO
 import numpy as np
 import pytest
 
-from fjr_controller.reference import CachedReference, desired_path
 from fjr_sim import clock
 from fjr_sim import robot as robots
 from fjr_sim.clock import sample_count, sample_time
 from fjr_sim.kinematics import forward, inverse_jet
 from fjr_sim.params import ConfigError, load_config
 from fjr_sim.path import PathError
+from fjr_sim.reference import CachedReference, desired_path
 
 PERIOD_NS = 1_000_000
 

@@ -7,7 +7,7 @@ path.duration. References: the pure reference loop fjr_controller.trial.simulate
 compiled engine's fjr_controller.trial.simulate_fast of the same setup in this process,
 compared bit for bit (states, commands, stamps). Also: /robot_description carries the URDF
 text and /fjr/markers/desired_path every sample of the controller's desired tip path
-(fjr_controller.reference.path_reference, exactly), both transient local: a late subscriber
+(fjr_sim.reference.path_reference, exactly), both transient local: a late subscriber
 gets them, and so do the payload body's markers in the tip frame (fjr_sim.markers.payload_markers,
 exactly); /fjr/markers/tip holds the forward kinematics (fjr_sim.arm.NumericArm.tip) of the
 published state at every /clock step, to 1e-12 m; and a relative robot.urdf is resolved
@@ -27,12 +27,12 @@ from std_msgs.msg import Float64MultiArray, String
 from visualization_msgs.msg import Marker, MarkerArray
 import yaml
 
-from fjr_controller.reference import path_reference
 from fjr_controller.trial import setup_trial, simulate, simulate_fast
 from fjr_sim import robot as robots
 from fjr_sim.markers import DESIRED_PATH, TIP, payload_markers
 from fjr_sim.node import CLOCK_STEPS_DEFAULT
 from fjr_sim.params import load_config
+from fjr_sim.reference import path_reference
 from fjr_sim.state import joint_indices, joint_state_names, state_from_joints
 from fjr_sim.topics import (
     COMMAND_TOPIC,

@@ -38,11 +38,11 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 import yaml
 
-from fjr_controller.reference import path_reference
 from fjr_controller.trial import run_trial
 from fjr_dlcc.study import method_config, run_and_report, trial_entry
 from fjr_sim.params import load_config
 from fjr_sim.plant import Plant
+from fjr_sim.reference import path_reference
 from fjr_sim.state import joint_indices, state_names
 from fjr_sim.topics import TRUE_STATE_TOPIC
 from fjr_sim.truth import draw_config
@@ -437,7 +437,7 @@ def test_recordings_carry_the_urdf_and_link_poses_for_foxglove(study_runs, recor
 def test_recordings_carry_the_path_and_tip_markers(study_runs, recordings):
     """The desired path's LINE_STRIP once at t = 0; the true tip's SPHERE at every /clock stamp.
 
-    References: the path's points are fjr_controller.reference.path_reference's desired tips at
+    References: the path's points are fjr_sim.reference.path_reference's desired tips at
     every control sample, exactly; the tip is the independent forward kinematics
     fjr_sim.arm.NumericArm.tip at the recorded true link angles of its stamp, to 1e-12 m.
     """

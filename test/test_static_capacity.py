@@ -18,11 +18,11 @@ import pytest
 from roboticstoolbox.models.URDF.URDFRobot import URDF_file
 from roboticstoolbox.robot.Robot import Robot
 
-from fjr_controller.reference import path_reference
 from fjr_dlcc.static_capacity import pose_limits, static_capacity
 from fjr_dlcc.study import run_and_report
 from fjr_sim import robot as robots
 from fjr_sim.params import joint_values, load_config
+from fjr_sim.reference import path_reference
 
 COM = (0.1, -0.04, 0.12)  # [m] in the tip frame
 RADII = (0.05, 0.04, 0.03)  # [m]: no part in a static load, given to show it

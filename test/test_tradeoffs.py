@@ -11,11 +11,11 @@ import json
 import numpy as np
 import pytest
 
-from fjr_controller.reference import desired_path
 from fjr_controller.trial import run_trial
 from fjr_controller.verdict import evaluate
 from fjr_dlcc import study, tradeoffs
 from fjr_sim.params import ConfigError
+from fjr_sim.reference import desired_path
 
 
 def unknown_payload(config, methods=('link_fl',)):
