@@ -97,6 +97,8 @@ from fjr_sim.topics import (
 
 GHOST_S = 25.0  # wait for a second node of our names to leave the graph [s] (Fast DDS: 20 s)
 UNNAMED_S = 5.0  # wait, between trials, for the graph to name a new publisher's node [s]
+NAMING_S = 2.0  # wait, as a trial ends interfered, for the graph to name who did it [s]
+NO_LONGER = 'a node no longer in the graph'
 NODES_S = 30.0  # wait for the plant and controller to appear before the study [s]
 RETRIES = 2  # runs again of a trial whose command was lost in transport
 # The services through which another node could act on a trial (its caller is named by them).
@@ -270,7 +272,18 @@ class SupervisorNode(Node):
         return foreign + transient
 
     def interference_names(self, values):
-        """The nodes that may have interfered: from the plant's end values and the graph."""
+        """The nodes that may have interfered: from the plant's end values and the graph.
+
+        While the graph names none, it is asked again for up to NAMING_S: this node discovers
+        another's endpoints later than the node it acted on did, by seconds under load.
+        """
+        deadline = time.monotonic() + NAMING_S
+        while (names := self._interference_names(values)) in (UNNAMED, NO_LONGER) and (
+                time.monotonic() < deadline):
+            time.sleep(0.1)
+        return names
+
+    def _interference_names(self, values):
         names = {n for n in values.get('foreign_publishers', '').split(', ') if n}
         unnamed = False
         plant, controller = self.calls.names['plant'], self.calls.names['controller']
@@ -281,8 +294,7 @@ class SupervisorNode(Node):
             names.update(n for n in others if n != UNNAMED)
         services = [f'{node}/{service}' for node in (plant, controller) for service in SERVICES]
         names.update(client_names(self, services, exclude=(self.get_fully_qualified_name(),)))
-        return ', '.join(sorted(names)) or (UNNAMED if unnamed else 'a node no longer in the '
-                                                                    'graph')
+        return ', '.join(sorted(names)) or (UNNAMED if unnamed else NO_LONGER)
 
     def wait_for_nodes(self):
         """Block until plant and controller are in the graph and alone on the study's topics.

@@ -9,6 +9,8 @@ from it (fjr_ros.parameters).
 from dataclasses import MISSING, field, fields
 import math
 
+_BARE_LETTER = " (a bare y or n in a params file is a boolean, as rcl reads it: quote it, 'y')"
+
 
 class ConfigError(ValueError):
     """A configuration value is missing, of the wrong type or outside its allowed range."""
@@ -104,7 +106,8 @@ def validate_fields(obj, section):
         elif kind == 'str':
             if meta.get('choices') and value not in meta['choices']:
                 raise ConfigError(
-                    f'{name} = {value!r} is not one of {", ".join(map(repr, meta["choices"]))}')
+                    f'{name} = {value!r} is not one of {", ".join(map(repr, meta["choices"]))}'
+                    + _BARE_LETTER * isinstance(value, bool))
             if not isinstance(value, str):
                 raise ConfigError(f'{name} must be a string, got {value!r}')
         else:
@@ -117,7 +120,8 @@ def validate_fields(obj, section):
                     check_range(f'{name}[{i}]', item)
                 elif item not in meta['choices']:
                     raise ConfigError(f'{name}[{i}] = {item!r} is not one of '
-                                      f'{", ".join(map(repr, meta["choices"]))}')
+                                      f'{", ".join(map(repr, meta["choices"]))}'
+                                      + _BARE_LETTER * isinstance(item, bool))
             object.__setattr__(obj, f.name, tuple(
                 float(v) for v in value) if kind == 'float_list' else tuple(value))
 

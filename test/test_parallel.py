@@ -11,6 +11,7 @@ import pytest
 from fjr_dlcc import parallel, study
 from fjr_dlcc.progress import Progress
 from fjr_sim.params import Robust, Sensing
+from fjr_sim.params_yaml import dump_yaml
 
 
 def small(config):
@@ -73,14 +74,13 @@ def test_the_cli_joins_an_existing_scheduler(paper_config, tmp_path):
     import sys
 
     from distributed import LocalCluster
-    import yaml
 
     config = small(paper_config)
     config = replace(config, robust=replace(config.robust, draws=2),
                      study=replace(config.study, methods=('rotor_fl',)))
     serial = study.run_and_report(config, tmp_path / 'serial', show_progress=False)
     path = tmp_path / 'small.yaml'
-    path.write_text(yaml.safe_dump({'/**': {'ros__parameters': config.to_dict()}}))
+    path.write_text(dump_yaml({'/**': {'ros__parameters': config.to_dict()}}))
     repo = Path(__file__).resolve().parent.parent
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host='127.0.0.1',
                       dashboard_address=None) as cluster:

@@ -18,12 +18,12 @@ import time
 import numpy as np
 import pytest
 from test_folder_lock import child_env, holding, wait_until_held
-import yaml
 
 from fjr_controller.trial import run_trial
 from fjr_dlcc import cli, study
 from fjr_dlcc.store import OutputFolderError, claim, session_folder
 from fjr_sim import files
+from fjr_sim.params_yaml import dump_yaml
 
 REPO = Path(__file__).resolve().parent.parent
 PAPER_YAML = REPO / 'config' / 'paper.yaml'
@@ -210,7 +210,7 @@ def test_a_second_study_into_a_running_studys_folder_is_refused(paper_config, un
     """
     out = tmp_path / 'out'
     config = tmp_path / 'coarse.yaml'
-    config.write_text(yaml.safe_dump({'/**': {'ros__parameters': coarse(paper_config).to_dict()}}))
+    config.write_text(dump_yaml({'/**': {'ros__parameters': coarse(paper_config).to_dict()}}))
     command = ['--config', str(config), '--workers', '1', '--no-progress', '--out', str(out)]
     first = subprocess.Popen([sys.executable, '-m', 'fjr_dlcc.study', *command], cwd=REPO,
                              env=child_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
