@@ -97,7 +97,7 @@ from fjr_sim.topics import (
 
 GHOST_S = 25.0  # wait for a second node of our names to leave the graph [s] (Fast DDS: 20 s)
 UNNAMED_S = 5.0  # wait, between trials, for the graph to name a new publisher's node [s]
-NAMING_S = 2.0  # wait, as a trial ends interfered, for the graph to name who did it [s]
+NAMING_S = 1.0  # wait, as a trial ends interfered, for the graph to name who did it [s]
 NO_LONGER = 'a node no longer in the graph'
 NODES_S = 30.0  # wait for the plant and controller to appear before the study [s]
 RETRIES = 2  # runs again of a trial whose command was lost in transport
