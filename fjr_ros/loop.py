@@ -41,7 +41,7 @@ class SubscriptionLoop:
         self.lock = threading.Lock()
         self._node = node
         self._on_start = on_start  # called first in the loop's thread; true: it is real-time
-        self.cap = None  # then its DutyCap (fjr_sim.realtime)
+        self._cap = None  # then its DutyCap (fjr_sim.realtime)
         self._group = _LoopOnly()
         self._entries = []
         self._stopping = threading.Event()
@@ -69,7 +69,7 @@ class SubscriptionLoop:
 
     def _serve(self):
         if self._on_start is not None and self._on_start():
-            self.cap = DutyCap()
+            self._cap = DutyCap()
         context = self._node.context
         entries = [(s.handle, s.handle.pointer, s.msg_type, s.raw, s.topic_name, callback)
                    for s, callback in self._entries]
@@ -100,5 +100,5 @@ class SubscriptionLoop:
                             return  # it failed because the context was shut down (a signal)
                         self._node.get_logger().error(
                             f'{topic} callback failed:\n{traceback.format_exc()}')
-                if self.cap is not None:
-                    self.cap.worked(time.monotonic_ns() - began)
+                if self._cap is not None:
+                    self._cap.worked(time.monotonic_ns() - began)

@@ -24,7 +24,7 @@ class Ticker:
         self._period_ns, self._tick, self._name = period_ns, tick, name
         self._start_ns = start_ns
         self._on_start = on_start  # called first in the thread; true: it is real-time now
-        self.cap = None  # a real-time thread's DutyCap (fjr_sim.realtime)
+        self._cap = None  # a real-time thread's DutyCap (fjr_sim.realtime)
         self._stopping = threading.Event()
         self._thread = None
 
@@ -46,7 +46,7 @@ class Ticker:
 
     def _run(self):
         if self._on_start is not None and self._on_start():
-            self.cap = DutyCap()
+            self._cap = DutyCap()
         now = time.monotonic_ns()
         deadline = now - (now - self._start_ns) % self._period_ns  # the last boundary
         while not self._stopping.is_set():
@@ -63,5 +63,5 @@ class Ticker:
             if not self._stopping.is_set():
                 began = time.monotonic_ns()
                 self._tick()
-                if self.cap is not None:
-                    self.cap.worked(time.monotonic_ns() - began)
+                if self._cap is not None:
+                    self._cap.worked(time.monotonic_ns() - began)
