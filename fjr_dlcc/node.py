@@ -97,8 +97,8 @@ from fjr_sim.topics import (
 
 GHOST_S = 25.0  # wait for a second node of our names to leave the graph [s] (Fast DDS: 20 s)
 UNNAMED_S = 5.0  # wait, between trials, for the graph to name a new publisher's node [s]
-NAMING_S = 1.0  # wait, as a trial ends interfered, for the graph to name who did it [s]
-NO_LONGER = 'a node no longer in the graph'
+NAMING_S = 2.5  # wait, as a trial ends interfered, for the graph to name who did it [s]
+NO_LONGER = 'a node the graph here does not name: it left, or is not discovered yet'
 NODES_S = 30.0  # wait for the plant and controller to appear before the study [s]
 RETRIES = 2  # runs again of a trial whose command was lost in transport
 # The services through which another node could act on a trial (its caller is named by them).
@@ -275,7 +275,8 @@ class SupervisorNode(Node):
         """The nodes that may have interfered: from the plant's end values and the graph.
 
         While the graph names none, it is asked again for up to NAMING_S: this node discovers
-        another's endpoints later than the node it acted on did, by seconds under load.
+        another's endpoints later than the node it acted on did, by seconds under load (CI: a
+        client made 2.7 s before was not named 1 s after the act).
         """
         deadline = time.monotonic() + NAMING_S
         while (names := self._interference_names(values)) in (UNNAMED, NO_LONGER) and (

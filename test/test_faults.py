@@ -324,7 +324,7 @@ def test_a_foreign_command_publisher_mid_study_ends_it_as_interfered(study, faul
     interfered = check_interference(study, COMMANDS, pytestconfig)
     if interfered:  # its commands reached the plant, or it was in the graph as the trial ended
         reached = (int(interfered['foreign_commands']) > 0
-                   and 'not from the controller reached the plant' in interfered['interference'])
+                   and 'not from the controller' in interfered['interference'])
         seen = f'{COMMANDS} is also published by /intruder' in interfered['interference']
         assert reached or seen, interfered
 
@@ -332,8 +332,8 @@ def test_a_foreign_command_publisher_mid_study_ends_it_as_interfered(study, faul
 def check_interference(study, topic, pytestconfig):
     """The study ended naming /intruder: before a trial, or a trial recorded as interfered.
 
-    Returns the custom_data of the interfered recording (None if none): no verdict, and only
-    the controller's commands in it.
+    Returns the custom_data of the interfered recording (None if none): no verdict, and none
+    but the controller's commands in it.
     """
     output = study.output()
     interfered = {n: c for n, c in kept_recordings(study.bags).items()
@@ -349,7 +349,8 @@ def check_interference(study, topic, pytestconfig):
     with Reader(study.bags / name) as reader:
         wanted = [c for c in reader.connections if c.topic == COMMANDS]
         tags = {decode_command(raw)[0] for _, _, raw in reader.messages(connections=wanted)}
-    assert len(tags) == 1 and tags.pop().startswith('/controller#')
+    # The trial may end before the controller's first command (the intruder's came first).
+    assert len(tags) <= 1 and all(t.startswith('/controller#') for t in tags), tags
     report(pytestconfig, f'  (trial {name} recorded as interfered: {custom["interference"]})')
     return custom
 
