@@ -20,9 +20,10 @@ What it does when something goes wrong (README, "Faults and guarantees"):
 * faults: a trial the plant did not carry out (the controller sent nothing, a joint-name
   mismatch, a timeout) ends the study with its cause, never as a verdict; a command lost in
   transport is run again with a fresh handshake (RETRIES times);
-* liveness: while a trial runs or a node is asked, no progress for `stall_timeout` seconds makes
-  it ask both nodes (get_parameters, fjr_ros.calls.PING_S); one that does not answer ends the
-  study, named with the trial, which is not recorded;
+* liveness: a trial with no new state or command for `stall_timeout` seconds ends the study
+  if a node has not answered the get_parameters ping sent PING_S (fjr_ros.calls) before; a
+  request not answered for `stall_timeout` seconds pings its node then, which has PING_S to
+  answer. The node that did not answer is named with the trial, which is not recorded;
 * SIGINT, SIGTERM, SIGHUP end the study at once (a recording being written is finished first);
 * a rerun with the same configuration and bags folder reuses every complete recording
   (fjr_dlcc.resume); a different configuration is refused unless `fresh`.

@@ -38,7 +38,7 @@ from fjr_dlcc.guards import (
     parameter_differences,
     unexplained_changes,
 )
-from fjr_ros.calls import SERVICE_TIMEOUT_S
+from fjr_ros.calls import PING_S, SERVICE_TIMEOUT_S
 from fjr_ros.parameters import section_parameters
 from fjr_sim import protocol
 from fjr_sim.plant import divergence_reason
@@ -245,6 +245,7 @@ class SimulatedPlant:
         """
         start = last_progress = time.monotonic()
         seen, stopped_for = -1, None
+        pings = None  # liveness pings sent as progress stalls (fjr_ros.calls.NodeCalls.ping)
 
         def news():
             return (capture.plant_status(protocol.END, run=run_id) is not None
@@ -270,11 +271,17 @@ class SimulatedPlant:
                                  f'{MESSAGES_S:g} s of ~/stop {self._sup.activity}')
             count = len(capture.states) + len(capture.commands)
             if count != seen:
-                seen, last_progress = count, now
-            elif now - last_progress >= self._sup.stall_s():
-                self._sup.calls.check_alive(
-                    ('plant', 'controller'),
-                    f'no new state or command for {now - last_progress:.1f} s')
+                seen, last_progress, pings = count, now, None
+                continue
+            # Both nodes are asked PING_S before the stall is judged (at stall_timeout, or
+            # PING_S if that is shorter): a node that has not answered by then is lost.
+            stalled, judged_at = now - last_progress, max(self._sup.stall_s(), PING_S)
+            if pings is None and stalled >= judged_at - PING_S:
+                pings = self._sup.calls.ping(('plant', 'controller'))
+            elif pings is not None and stalled >= judged_at:
+                self._sup.calls.raise_lost(self._sup.calls.unanswered(pings),
+                                           f'no new state or command for {stalled:.1f} s')
+                pings = None
                 if capture.states and _answers(capture, tag) >= len(capture.states):
                     # Both answer and the controller answered every state: the plant did not
                     # get the last answer (a lost message), or the run would have gone on.

@@ -53,26 +53,33 @@ class NodeCalls:
         """The clients of `role` for {service: srv type} (made now if new)."""
         return [self._client(role, kind, service) for service, kind in kinds.items()]
 
-    def silent(self, roles):
-        """The roles whose node does not answer get_parameters within PING_S."""
-        futures = {role: self._ping[role].call_async(GetParameters.Request(
-            names=['use_sim_time'])) for role in roles}
-        deadline = time.monotonic() + PING_S
-        while time.monotonic() < deadline and not all(f.done() for f in futures.values()):
-            time.sleep(0.01)
-        silent = [role for role, future in futures.items() if not future.done()]
+    def ping(self, roles):
+        """Send a get_parameters ping to each node of `roles`: {role: its future}."""
+        return {role: self._ping[role].call_async(GetParameters.Request(names=['use_sim_time']))
+                for role in roles}
+
+    def unanswered(self, pings):
+        """The roles of `pings` (from ping()) with no answer yet; their requests are dropped."""
+        silent = [role for role, future in pings.items() if not future.done()]
         for role in silent:
-            self._ping[role].remove_pending_request(futures[role])
+            self._ping[role].remove_pending_request(pings[role])
         return silent
 
-    def check_alive(self, roles, waited):
-        """Raise NodeLostError naming the nodes of `roles` that do not answer (after `waited`)."""
-        silent = self.silent(roles)
+    def raise_lost(self, silent, waited):
+        """NodeLostError naming the nodes of `silent`, if any (after `waited`)."""
         if silent:
             who = ' and the '.join(f'{role} ({self.names[role]})' for role in silent)
             raise NodeLostError(
                 f'the {who} stopped answering {self._activity()}: {waited}, and no answer to '
                 f'get_parameters within {PING_S:g} s; the trial is not recorded')
+
+    def check_alive(self, roles, waited):
+        """Raise NodeLostError naming the nodes of `roles` that do not answer (after `waited`)."""
+        pings = self.ping(roles)
+        deadline = time.monotonic() + PING_S
+        while time.monotonic() < deadline and not all(f.done() for f in pings.values()):
+            time.sleep(0.01)
+        self.raise_lost(self.unanswered(pings), waited)
 
     def wait(self, future, what, role):
         """The result of `future`, a call to `role`'s node; CallError if none comes."""

@@ -255,7 +255,7 @@ def test_a_stopped_node_ends_the_study_run_without_the_launcher(ros_workspace, f
                                                                 tmp_path, name, pytestconfig):
     """SIGSTOP of one node (as under `ros2 launch`): the supervisor names it within 5 s, exit 1.
 
-    No new state for stall_timeout (2 s), then no answer to get_parameters (1.5 s).
+    No new state for stall_timeout (2 s), and no answer to the get_parameters sent 1.5 s before.
     """
     from ros_fixtures import NodeProcesses
 
