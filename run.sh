@@ -91,6 +91,11 @@ case "$job" in
     ;;
   test)
     ruff check .
+    if [ $# -eq 0 ]; then
+      # The whole suite on up to 2 workers (pytest-xdist), a module per worker: its ROS tests
+      # wait on nodes and DDS as much as they compute. Given arguments, pytest runs as told.
+      exec python -m pytest -n auto --maxprocesses 2 --dist loadscope
+    fi
     exec python -m pytest "$@"
     ;;
   node)  # `bash run.sh node <executable> [--ros-args ...]`: what `ros2 run fjr ...` does

@@ -34,8 +34,8 @@ from fjr_dlcc.launch_study import start, stop  # noqa: E402  (no rclpy at import
 
 PAPER = REPO / 'config' / 'paper.yaml'
 FIGURES = ('states', 'rate_hz', 'latency_p50_ms', 'latency_p99_ms', 'latency_max_ms',
-           'processing_p50_ms', 'processing_p99_ms', 'unanswered_share', 'late_states',
-           'duplicated_states')
+           'arrival_p50_ms', 'arrival_p99_ms', 'processing_p50_ms', 'processing_p99_ms',
+           'unanswered_share', 'late_states', 'duplicated_states')
 
 
 def timing_status(domain, seconds):

@@ -3,9 +3,11 @@
 For every state it answers, the controller notes the state's stamp (the driver's clock), when
 it received it and when its command went out (this machine's wall clock). On one machine the
 driver's clock is this one, so `published − stamp` is the state → command latency the arm sees,
-the part of the period the command is late by; across machines `published − received` is what
-remains comparable. Latencies are counted in a histogram of BIN_NS bins up to LONGEST_NS
-(constant memory for any run length), so percentiles are exact to a bin.
+the part of the period the command is late by. It splits into `received − stamp` (arrival: the
+driver's publishing and the transport, up to this node's thread) and `published − received`
+(processing: this node), which across machines is what remains comparable. Latencies are
+counted in a histogram of BIN_NS bins up to LONGEST_NS (constant memory for any run length), so
+percentiles are exact to a bin.
 
 A state counts as unanswered within its period when its command went out more than one period
 after its stamp (or it got none: `unanswered`); gaps between consecutive stamps of more than
@@ -47,6 +49,7 @@ class Timing:
     def __init__(self, period_ns):
         self.period_ns = period_ns
         self.latency = Histogram()  # stamp → command out [ns]
+        self.arrival = Histogram()  # stamp → received: the driver and the transport [ns]
         self.processing = Histogram()  # received → command out [ns]
         self.states = self.answered = self.late = self.duplicated = 0
         self.not_within_period = 0
@@ -69,6 +72,7 @@ class Timing:
         """The command answering the state `stamp_ns` went out at `published_ns`."""
         self.answered += 1
         self.latency.add(published_ns - stamp_ns)
+        self.arrival.add(received_ns - stamp_ns)
         self.processing.add(published_ns - received_ns)
         if published_ns - stamp_ns > self.period_ns:
             self.not_within_period += 1
@@ -83,6 +87,8 @@ class Timing:
             'latency_p50_ms': self.latency.percentile(50) / 1e6,
             'latency_p99_ms': self.latency.percentile(99) / 1e6,
             'latency_max_ms': self.latency.largest / 1e6,
+            'arrival_p50_ms': self.arrival.percentile(50) / 1e6,
+            'arrival_p99_ms': self.arrival.percentile(99) / 1e6,
             'processing_p50_ms': self.processing.percentile(50) / 1e6,
             'processing_p99_ms': self.processing.percentile(99) / 1e6,
             'unanswered_within_period': unanswered,

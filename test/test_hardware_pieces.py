@@ -226,6 +226,7 @@ def test_timing_percentiles_and_counts():
     assert abs(s['latency_p50_ms'] * 1e6 - np.percentile(latencies, 50)) <= BIN_NS
     assert abs(s['latency_p99_ms'] * 1e6 - np.percentile(latencies, 99)) <= BIN_NS
     assert s['latency_max_ms'] == latencies.max() / 1e6
+    assert s['arrival_p50_ms'] == s['arrival_p99_ms'] == 10 / 1e6  # every state 10 ns after
     assert s['late_states'] == 49 and s['duplicated_states'] == 1
     assert s['unanswered_within_period'] == int((latencies > period).sum()) + 1
 

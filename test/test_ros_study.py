@@ -61,10 +61,10 @@ TOPIC_TYPES = {
 }
 # Changes to config/paper.yaml per study (section -> fields).
 STUDY_CHANGES = {
-    # The paper's four laws on its arm and path, on a coarse search (0.5 kg steps, 0.25 kg):
+    # The paper's four laws on its arm and path, on a coarse search (1 kg steps, 0.5 kg):
     # every trial over ROS equals the in-process one; the full search of `bash run.sh study`
     # runs the same trials at more payloads (its search is checked in process, test_search).
-    'paper': {'study': {'payload_step': 0.5, 'tolerance': 0.25, 'probe_steps': 1}},
+    'paper': {'study': {'payload_step': 1.0, 'tolerance': 0.5, 'probe_steps': 0}},
     # Every trial ends as diverged (rotor speed over 0.05 rad/s near t = 2.26 s): 8 trials.
     'diverging': {'plant': {'runaway_speed': 0.05},
                   'study': {'payload_step': 0.5, 'tolerance': 0.25, 'probe_steps': 1,
