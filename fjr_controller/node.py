@@ -47,6 +47,7 @@ from std_srvs.srv import Trigger
 from fjr_controller.follower import REFERENCES, Follower, LawRefusedError
 from fjr_controller.timing import Timing
 from fjr_controller.trial import setup_trial
+from fjr_ros.cdr import decode_joint_state
 from fjr_ros.loop import SubscriptionLoop
 from fjr_ros.main import log_discovery_range, run
 from fjr_ros.parameters import (
@@ -59,7 +60,7 @@ from fjr_ros.parameters import (
     refusing_invalid,
 )
 from fjr_ros.qos import RELIABLE
-from fjr_ros.stamps import stamp_ns
+from fjr_ros.stamps import stamp_of
 from fjr_ros.status import ERROR, OK, status_array
 from fjr_sim import protocol
 from fjr_sim.params import ConfigError
@@ -121,7 +122,8 @@ class ControllerNode(Node):
         self.create_timer(TIMING_S, self._on_timing_timer,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._loop = SubscriptionLoop(self, self._realtime)
-        self._state_sub = self._loop.subscribe(JointState, STATE_TOPIC, self._on_state, RELIABLE)
+        self._state_sub = self._loop.subscribe(JointState, STATE_TOPIC, self._on_state, RELIABLE,
+                                               raw=True)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self._reported = {}  # status event -> monotonic time it was last published
         self._configure()
@@ -206,32 +208,33 @@ class ControllerNode(Node):
         response.message = f'{self._method}, gains {list(self._gains)}, commands tagged {self.tag}'
         return response
 
-    def _on_state(self, msg):
+    def _on_state(self, data):
+        """A /joint_states message as its CDR bytes (fjr_ros.cdr: a third of rclpy's cost)."""
         received = time.time_ns()
+        ns, names, position, velocity, _ = decode_joint_state(data)
         try:
-            indices = self._indices.indices(msg.name)
+            indices = self._indices.indices(names)
         except JointNameError as error:
-            self._refuse(protocol.JOINT_NAMES, msg, str(error))
+            self._refuse(protocol.JOINT_NAMES, ns, str(error))
             return
-        if len(msg.velocity) != len(msg.name) or len(msg.position) != len(msg.name):
-            self._refuse(protocol.JOINT_NAMES, msg, 'a joint state without position and '
+        if len(velocity) != len(names) or len(position) != len(names):
+            self._refuse(protocol.JOINT_NAMES, ns, 'a joint state without position and '
                          'velocity for every joint')
             return
-        ns = stamp_ns(msg.header.stamp)
         if self._timing is not None:
             self._timing.state(ns)
-        x = state_from_joints(indices, msg.position, msg.velocity)
+        x = state_from_joints(indices, position, velocity)
         try:
             answer = self._follower.answer(ns, x)
         except LawRefusedError as refusal:
-            self._refuse(protocol.REFUSED, msg, refusal.reason, refusal.torque)
+            self._refuse(protocol.REFUSED, ns, refusal.reason, refusal.torque)
             return
         self._command.data = list(answer.command)
         self._command_pub.publish(self._command)
         if self._timing is not None:
             self._timing.answered_state(ns, received, time.time_ns())
             self._clamped += answer.clamped
-            self._commanded.header.stamp = msg.header.stamp
+            self._commanded.header.stamp = stamp_of(ns)
             self._commanded.effort = list(answer.law)
             self._commanded_pub.publish(self._commanded)
 
@@ -247,16 +250,15 @@ class ControllerNode(Node):
         self._publish_status(OK, 'timing', {'event': protocol.TIMING, 'tag': self.tag,
                                             'final': final, **figures})
 
-    def _refuse(self, event, msg, reason, torque=None):
-        """No command for `msg`: say why in a status (at once, then at most every REPORT_S)."""
+    def _refuse(self, event, stamp, reason, torque=None):
+        """No command for the state stamped `stamp` [ns]: why, at once, then every REPORT_S."""
         now = time.monotonic()
         if now - self._reported.get(event, -math.inf) < REPORT_S:
             return
         self._reported[event] = now
-        self.get_logger().error(f'no command for the state stamped {stamp_ns(msg.header.stamp)} '
-                                f'ns: {reason}')
+        self.get_logger().error(f'no command for the state stamped {stamp} ns: {reason}')
         self._publish_status(ERROR, reason, {
-            'event': event, 'tag': self.tag, 'stamp_ns': stamp_ns(msg.header.stamp),
+            'event': event, 'tag': self.tag, 'stamp_ns': stamp,
             'reason': reason, 'torque': 'null' if torque is None else list(torque)})
 
     def _publish_status(self, level, message, values):

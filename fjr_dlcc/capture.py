@@ -8,7 +8,7 @@ waits on `changed` for statuses and events, and looks at the message counts.
 
 import threading
 
-from fjr_dlcc.cdr import decode_diagnostic_array
+from fjr_ros.cdr import decode_diagnostic_array
 from fjr_sim import protocol
 
 

@@ -17,7 +17,10 @@ import numpy as np
 
 from fjr_controller.trial import evaluate_stamped
 from fjr_controller.verdict import VERDICT_FIELDS, evaluate, summary
-from fjr_dlcc.cdr import (
+from fjr_dlcc.recorder import BagWriter
+from fjr_dlcc.tf import encode_tf, frames, link_poses
+from fjr_dlcc.trial_bag import LATCHED_QOS, QOS, config_yaml
+from fjr_ros.cdr import (
     DIAGNOSTIC_ARRAY,
     FLOAT64_MULTI_ARRAY,
     JOINT_STATE,
@@ -28,9 +31,6 @@ from fjr_dlcc.cdr import (
     encode_point_stamped,
     encode_string,
 )
-from fjr_dlcc.recorder import BagWriter
-from fjr_dlcc.tf import encode_tf, frames, link_poses
-from fjr_dlcc.trial_bag import LATCHED_QOS, QOS, config_yaml
 from fjr_sim import __version__
 from fjr_sim.state import joint_indices, link_angles, state_from_joints
 from fjr_sim.topics import (

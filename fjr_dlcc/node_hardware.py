@@ -49,12 +49,6 @@ from std_msgs.msg import Float64MultiArray
 
 from fjr_controller.plan import Plan
 from fjr_controller.trial import setup_trial
-from fjr_dlcc.cdr import (
-    DecodeError,
-    decode_diagnostic_array,
-    decode_frame_id,
-    decode_joint_state,
-)
 from fjr_dlcc.guards import TrialError
 from fjr_dlcc.guided_search import GuidedSearch
 from fjr_dlcc.hardware_run import (
@@ -71,6 +65,12 @@ from fjr_dlcc.signals import Interrupted, Interruption
 from fjr_dlcc.store import OutputFolderError, check_writable, session_folder
 from fjr_dlcc.study import study_method
 from fjr_ros.calls import CallError, NodeCalls
+from fjr_ros.cdr import (
+    DecodeError,
+    decode_diagnostic_array,
+    decode_frame_id,
+    decode_joint_state,
+)
 from fjr_ros.graph import UNNAMED, publisher_names
 from fjr_ros.loop import SubscriptionLoop
 from fjr_ros.main import ensure_localhost_discovery, log_discovery_range

@@ -28,7 +28,6 @@ from typing import NamedTuple
 from rclpy.parameter import Parameter
 
 from fjr_dlcc.capture import Capture
-from fjr_dlcc.cdr import decode_clock, decode_command
 from fjr_dlcc.guards import (
     InterferedError,
     TransientError,
@@ -39,6 +38,7 @@ from fjr_dlcc.guards import (
     unexplained_changes,
 )
 from fjr_ros.calls import PING_S, SERVICE_TIMEOUT_S
+from fjr_ros.cdr import decode_clock, decode_command
 from fjr_ros.parameters import section_parameters
 from fjr_sim import protocol
 from fjr_sim.plant import divergence_reason

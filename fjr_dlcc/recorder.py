@@ -20,7 +20,7 @@ which `remove_partial_recordings` deletes (only folders of this naming pattern w
 gone). That covers a killed process, not a power loss (nothing is fsynced). A write that fails
 (a full disk) raises fjr_sim.files.WriteError naming the recording and what to do.
 
-The messages come already CDR-serialised (fjr_dlcc.cdr encodes fjr's message types without
+The messages come already CDR-serialised (fjr_ros.cdr encodes fjr's message types without
 rclpy).
 """
 

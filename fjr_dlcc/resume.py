@@ -23,9 +23,9 @@ import yaml
 
 from fjr_controller.trial import evaluate_samples
 from fjr_dlcc import fingerprint
-from fjr_dlcc.cdr import decode_command, decode_joint_state
 from fjr_dlcc.folder_lock import FolderInUseError, check_free, hold
 from fjr_dlcc.recorder import ERROR_KEY, remove_partial_recordings
+from fjr_ros.cdr import decode_command, decode_joint_state
 from fjr_sim import files
 from fjr_sim.state import joint_indices, state_from_joints
 from fjr_sim.topics import COMMAND_TOPIC, STATE_TOPIC, TRUE_STATE_TOPIC

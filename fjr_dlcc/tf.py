@@ -3,11 +3,11 @@
 Each sample's TFMessage holds one geometry_msgs/TransformStamped per actuated joint's child link
 and one for the tip frame (its full pose, rotation included), each the frame's pose in the base
 link (header.frame_id = the URDF's root link): fjr_sim.poses, which the live /tf
-(fjr_ros.tf_publisher) publishes too. The messages are encoded by fjr_dlcc.cdr (the recorder
+(fjr_ros.tf_publisher) publishes too. The messages are encoded by fjr_ros.cdr (the recorder
 writes the type's definition text into the bag).
 """
 
-from fjr_dlcc.cdr import encode_tf_message
+from fjr_ros.cdr import encode_tf_message
 from fjr_sim import poses
 from fjr_sim import robot as robots
 

@@ -11,7 +11,9 @@ import json
 from typing import NamedTuple
 
 from fjr_controller.verdict import VERDICT_FIELDS, summary
-from fjr_dlcc.cdr import (
+from fjr_dlcc.recorder import BagWriter, QosProfile
+from fjr_dlcc.tf import encode_tf, frames, link_poses
+from fjr_ros.cdr import (
     CLOCK,
     DIAGNOSTIC_ARRAY,
     ERROR,
@@ -29,8 +31,6 @@ from fjr_dlcc.cdr import (
     encode_point_stamped,
     encode_string,
 )
-from fjr_dlcc.recorder import BagWriter, QosProfile
-from fjr_dlcc.tf import encode_tf, frames, link_poses
 from fjr_sim import __version__, protocol
 from fjr_sim.markers import DESIRED_PATH, TIP, payload_markers
 from fjr_sim.params import UNCERTAIN

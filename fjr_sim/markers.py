@@ -1,7 +1,7 @@
 """The markers RViz and Foxglove draw for a trial: the desired tip path, the true tip, the payload.
 
 Plain data, no rclpy: the plant node builds visualization_msgs/msg/Marker messages from these
-styles and fjr_dlcc.cdr encodes the same markers into the recordings. The path and the tip are
+styles and fjr_ros.cdr encodes the same markers into the recordings. The path and the tip are
 in the URDF's base link, posed at the origin with identity rotation (the path's points and the
 tip's position carry the geometry); the payload's are in the tip frame (fixed to it, drawn
 where /tf puts that frame), at its centre of mass with the frame's axes. All are ADD, with

@@ -54,6 +54,7 @@ from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
+from fjr_ros.cdr import encode_joint_state
 from fjr_ros.graph import UNNAMED, publisher_names
 from fjr_ros.loop import SubscriptionLoop
 from fjr_ros.main import log_discovery_range, run
@@ -172,8 +173,7 @@ class PlantNode(Node):
         self._running = False
         self._resets = 0  # ~/reset calls since the last start
         self._rejected = 0
-        self._message = JointState()
-        self._true_message = JointState()
+        self._names = ()  # the JointState names: the joints, then their rotors
         self._reset()
         self._loop.start()
         self.get_logger().info(
@@ -257,8 +257,7 @@ class PlantNode(Node):
                             self._period_ns, x0, sections['sensing'], sections['plant_error'])
         chain = robots.robot_chain(sections['robot'])
         names = list(joint_state_names(chain.joints))
-        self._message.name = names
-        self._true_message.name = list(names)
+        self._names = tuple(names)
         self._K = self._plant.p[param_layout(chain.n)['K']].tolist()  # true stiffness [N·m/rad]
         self._q, self._th = state_slices(chain.n)[:2]
         if chain.text != self._description:
@@ -460,14 +459,14 @@ class PlantNode(Node):
     def _publish_free(self, sample):
         """One state of the free arm on /joint_states (its clock); the tip and /tf as due."""
         s = sample.state
-        stamp = stamp_of(self._wall0 + sample.stamp_ns - self._steady0)
+        stamp = self._wall0 + sample.stamp_ns - self._steady0
         springs = [k * (th - q) for k, q, th in zip(self._K, s[self._q], s[self._th])]
         effort = [*springs, *sample.applied]
-        self._state_pub.publish(self._filled(self._message, stamp, sample.measured, effort))
+        self._state_pub.publish(self._encoded(stamp, sample.measured, effort))
         if self._true_pub_on:
-            self._true_pub.publish(self._filled(self._true_message, stamp, s, effort))
+            self._true_pub.publish(self._encoded(stamp, s, effort))
         if (sample.stamp_ns - self._steady0) // self._period_ns % self._clock_steps == 0:
-            self._publish_tip(stamp, s)
+            self._publish_tip(stamp_of(stamp), s)
 
     def _step(self, tau):
         """One control period under the commanded torques, the next state out, runaway check."""
@@ -493,27 +492,26 @@ class PlantNode(Node):
         Both carry the true efforts (spring torque, applied torque): torque is not sensed.
         """
         s = self._plant.state
-        stamp = stamp_of(self._plant.steps * self._period_ns)
+        stamp = self._plant.steps * self._period_ns
         springs = [k * (th - q) for k, q, th in zip(self._K, s[self._q], s[self._th])]
         effort = [*springs, *self._applied]
         self._state_pub.publish(  # first: the controller answers it at once
-            self._filled(self._message, stamp, self._plant.measurement(), effort))
+            self._encoded(stamp, self._plant.measurement(), effort))
         if self._true_pub_on:
-            self._true_pub.publish(self._filled(self._true_message, stamp, s, effort))
+            self._true_pub.publish(self._encoded(stamp, s, effort))
         steps = self._plant.steps
         if steps % self._clock_steps == 0 or steps == self._steps_total:
             self._publish_clock()
             self._publish_tip()
 
-    @staticmethod
-    def _filled(message, stamp, x, effort):
-        """`message` (a JointState) holding state `x` and `effort` at `stamp`."""
-        message.header.stamp = stamp
+    def _encoded(self, stamp, x, effort):
+        """The JointState of state `x` and `effort` at `stamp` [ns], as CDR bytes.
+
+        fjr_ros.cdr encodes it in a third of the time rclpy takes for the message (the names
+        are encoded once per trial), which is part of each state's latency on the wall clock.
+        """
         half = len(x) // 2
-        message.position = list(x[:half])
-        message.velocity = list(x[half:])
-        message.effort = effort
-        return message
+        return encode_joint_state(stamp, self._names, x[:half], x[half:], effort)
 
     def _publish_clock(self):
         self._clock_pub.publish(ClockMsg(clock=stamp_of(self._plant.steps * self._period_ns)))

@@ -1,4 +1,4 @@
-"""fjr_dlcc.cdr against rclpy's own serialization and rosbags' (the references), exactly.
+"""fjr_ros.cdr against rclpy's own serialization and rosbags' (the references), exactly.
 
 Encoders: rclpy's deserialize_message reads our bytes back to the message, and they equal
 rclpy's and rosbags' bytes but for padding. Decoders: every field back bit for bit, from rclpy's
@@ -19,7 +19,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from visualization_msgs.msg import Marker, MarkerArray
 
-from fjr_dlcc.cdr import (
+from fjr_dlcc.recorder import message_definition
+from fjr_ros.cdr import (
     DIAGNOSTIC_ARRAY,
     JOINT_STATE,
     MARKER_ARRAY,
@@ -38,7 +39,6 @@ from fjr_dlcc.cdr import (
     encode_point_stamped,
     encode_tf_message,
 )
-from fjr_dlcc.recorder import message_definition
 from fjr_sim.markers import MarkerStyle
 
 

@@ -39,10 +39,10 @@ from test_folder_lock import holding
 from test_ros_study import processes_running, same, without_recordings
 import yaml
 
-from fjr_dlcc.cdr import decode_command
 from fjr_dlcc.recorder import PARTIAL
 from fjr_dlcc.resume import TRIAL_FOLDER
 from fjr_dlcc.study import run_and_report
+from fjr_ros.cdr import decode_command
 from fjr_sim.params import load_config
 
 COMMANDS = '/effort_controller/commands'

@@ -29,7 +29,7 @@ from test_nodes import (
 import yaml
 
 from fjr_controller.trial import setup_trial
-from fjr_dlcc.cdr import decode_command
+from fjr_ros.cdr import decode_command, encode_joint_state
 from fjr_sim.plant import Plant
 from fjr_sim.topics import COMMAND_TOPIC, STATE_TOPIC
 
@@ -231,8 +231,9 @@ def test_the_controller_refuses_repeated_names_and_keeps_eight_orders(ros_domain
     """A JointState naming joint1 twice: a warning naming it, no command; 20,000 orders: 8 kept.
 
     The controller node runs in this process (its own ROS domain, nothing else in it) and gets
-    the states through its callback. Reference for the commands: the in-process law at t = 0,
-    bit for bit. Before, the first joint1 was taken silently and every order was kept.
+    the states through its callback (as CDR: its subscription is raw). Reference for the
+    commands: the in-process law at t = 0, bit for bit. Before, the first joint1 was taken
+    silently and every order was kept.
     """
     import rclpy
 
@@ -246,7 +247,7 @@ def test_the_controller_refuses_repeated_names_and_keeps_eight_orders(ros_domain
     def state(names):
         position = [values.get(n, (0.5, 0.0))[0] for n in names]
         velocity = [values.get(n, (0.5, 0.0))[1] for n in names]
-        return JointState(name=list(names), position=position, velocity=velocity)
+        return encode_joint_state(0, names, position, velocity, ())  # as the node takes it
 
     rclpy.init(domain_id=ros_domain_id)
     try:

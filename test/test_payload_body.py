@@ -25,9 +25,9 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
 from fjr_controller.trial import evaluate_samples, setup_trial, simulate_fast
-from fjr_dlcc.cdr import OK, DiagnosticStatus, encode_clock, encode_joint_state
 from fjr_dlcc.study import method_config
 from fjr_dlcc.trial_bag import Recorded, write_trial
+from fjr_ros.cdr import OK, DiagnosticStatus, encode_clock, encode_joint_state
 from fjr_sim import robot as robots
 from fjr_sim.arm import param_layout
 from fjr_sim.markers import PAYLOAD_COM, PAYLOAD_GYRATION, payload_markers

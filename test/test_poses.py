@@ -18,7 +18,7 @@ from rosbags.typesys import Stores, get_typestore
 from scipy.spatial.transform import Rotation
 
 from fjr_dlcc import tf
-from fjr_dlcc.cdr import TF_MESSAGE
+from fjr_ros.cdr import TF_MESSAGE
 from fjr_sim import poses
 from fjr_sim.urdf import chain_from_text
 

@@ -21,14 +21,6 @@ from rosbags.typesys import Stores, get_typestore
 import yaml
 
 from fjr_dlcc.bag import read_recording
-from fjr_dlcc.cdr import (
-    DiagnosticStatus,
-    encode_clock,
-    encode_diagnostic_array,
-    encode_float64_multi_array,
-    encode_joint_state,
-    encode_point_stamped,
-)
 from fjr_dlcc.recorder import (
     DEFAULT_QOS,
     BagWriter,
@@ -36,6 +28,14 @@ from fjr_dlcc.recorder import (
     QosProfile,
     qos_profiles_yaml,
     share_directories,
+)
+from fjr_ros.cdr import (
+    DiagnosticStatus,
+    encode_clock,
+    encode_diagnostic_array,
+    encode_float64_multi_array,
+    encode_joint_state,
+    encode_point_stamped,
 )
 
 REPO = Path(__file__).resolve().parent.parent
@@ -318,7 +318,7 @@ def test_misuse_gives_clear_errors(tmp_path):
 
 
 def test_recorder_bag_and_cdr_do_not_load_rclpy():
-    code = ('import sys, fjr_dlcc.recorder, fjr_dlcc.bag, fjr_dlcc.cdr; '
+    code = ('import sys, fjr_dlcc.recorder, fjr_dlcc.bag, fjr_ros.cdr; '
             'assert "rclpy" not in sys.modules, sorted(m for m in sys.modules if "rcl" in m)')
     env = {**os.environ, 'PYTHONPATH': str(REPO)}
     subprocess.run([sys.executable, '-c', code], check=True, env=env, cwd=REPO)

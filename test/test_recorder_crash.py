@@ -16,15 +16,15 @@ import pytest
 from rosbags.rosbag2 import Reader
 
 from fjr_dlcc import recorder
-from fjr_dlcc.cdr import encode_clock
 from fjr_dlcc.recorder import BagWriter, partial_directory, remove_partial_recordings
+from fjr_ros.cdr import encode_clock
 from fjr_sim.files import WriteError
 
 REPO = Path(__file__).resolve().parent.parent
 PERIOD_NS = 1_000_000
 KILLED_WRITER = """
 import sys
-from fjr_dlcc.cdr import encode_clock
+from fjr_ros.cdr import encode_clock
 from fjr_dlcc.recorder import BagWriter
 bag = BagWriter(sys.argv[1], {'method': 'link_fl'}, chunk_size=1024)
 bag.add_topic('/clock', 'rosgraph_msgs/msg/Clock')

@@ -15,7 +15,6 @@ import yaml
 
 from fjr_controller.trial import run_trial, setup_trial, simulate
 from fjr_dlcc import fingerprint
-from fjr_dlcc.cdr import encode_float64_multi_array, encode_joint_state
 from fjr_dlcc.folder_lock import LOCK_FILE
 from fjr_dlcc.recorder import BagWriter, partial_directory
 from fjr_dlcc.resume import (
@@ -26,6 +25,7 @@ from fjr_dlcc.resume import (
     recorded_trial,
     trial_folder_name,
 )
+from fjr_ros.cdr import encode_float64_multi_array, encode_joint_state
 from fjr_sim.params import PlantError, Sensing
 from fjr_sim.state import joint_state_names
 from fjr_sim.topics import COMMAND_TOPIC, STATE_TOPIC, TRUE_STATE_TOPIC
