@@ -589,6 +589,9 @@ def _parameters(path):
         document = load_yaml(read_bounded_text(path, MAX_CONFIG_BYTES, 'parameters file'))
     except InputFileError as error:
         raise ConfigError(str(error)) from None
+    except OSError as error:  # (missing, unreadable): named, not a bare [Errno 2]
+        raise ConfigError(f'{path}: cannot read this parameters file: '
+                          f'{error.strerror or error}') from None
     except yaml.YAMLError as error:
         raise ConfigError(f'{path}: not valid YAML: {error}') from error
     if not isinstance(document, dict) or not isinstance(document.get('/**'), dict):

@@ -233,7 +233,7 @@ def test_cli_study(full_study):
 @pytest.mark.parametrize(('edit', 'message'), [
     (lambda text: text.replace('l1: 1.0 ', 'l1: -1.0 '), 'robot.l1'),
     (lambda text: text.replace('r_p: 0.0079', 'r_p: fast'), 'study.r_p'),
-    (None, 'No such file'),
+    (None, 'bad.yaml: cannot read this parameters file: No such file'),
     (lambda text: text + '    sensing: {position_noise: -1.0e-6}\n', 'sensing.position_noise'),
     (lambda text: text + '    sensing: {delay_steps: -1}\n', 'sensing.delay_steps'),
     (lambda text: text + '    robust: {draws: 4, K: 1.0}\n', 'robust.K = 1.0 is outside'),
