@@ -209,7 +209,7 @@ class ControllerNode(Node):
         return response
 
     def _on_state(self, data):
-        """A /joint_states message as its CDR bytes (fjr_ros.cdr: a third of rclpy's cost)."""
+        """A /joint_states message as CDR bytes: fjr_ros.cdr decodes it faster than rclpy."""
         received = time.time_ns()
         ns, names, position, velocity, _ = decode_joint_state(data)
         try:

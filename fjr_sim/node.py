@@ -507,8 +507,8 @@ class PlantNode(Node):
     def _encoded(self, stamp, x, effort):
         """The JointState of state `x` and `effort` at `stamp` [ns], as CDR bytes.
 
-        fjr_ros.cdr encodes it in a third of the time rclpy takes for the message (the names
-        are encoded once per trial), which is part of each state's latency on the wall clock.
+        fjr_ros.cdr encodes it faster than rclpy converts the message (the names are encoded
+        once per trial; bench/message_cost.py), and that is part of each state's latency.
         """
         half = len(x) // 2
         return encode_joint_state(stamp, self._names, x[:half], x[half:], effort)
