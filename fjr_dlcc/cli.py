@@ -6,7 +6,6 @@ import logging
 from pathlib import Path
 import sys
 
-from fjr_controller.spec import METHODS
 from fjr_controller.trial import (
     add_controller_options,
     add_truth_options,
@@ -16,6 +15,7 @@ from fjr_controller.trial import (
 )
 from fjr_dlcc import diagram, parallel, study, tradeoffs
 from fjr_sim.compiled import check_cache_dir
+from fjr_sim.controller_spec import METHODS
 from fjr_sim.params import ConfigError, load_config
 from fjr_sim.path import PathError
 from fjr_sim.truth import draw_config

@@ -25,10 +25,10 @@ import numpy as np
 
 from fjr_controller import engine
 from fjr_controller.gains import resolve_gains
-from fjr_controller.spec import ControllerSpec
 from fjr_sim import robot as robots
 from fjr_sim.arm import param_layout
 from fjr_sim.compiled import BufferedCall
+from fjr_sim.controller_spec import ControllerSpec
 from fjr_sim.motor_band import band
 from fjr_sim.plant import Plant
 from fjr_sim.state import link_angles, link_speeds, rotor_speeds

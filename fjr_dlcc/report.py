@@ -41,8 +41,9 @@ from fjr_dlcc.report_format import (
 )
 from fjr_dlcc.robust_report import robust_section
 from fjr_sim import files
+from fjr_sim.coordinates import ANGLES, COORDINATES
 from fjr_sim.motor_band import band
-from fjr_sim.params import ANGLES, COORDINATES, UNCERTAIN
+from fjr_sim.params import UNCERTAIN
 from fjr_sim.state import rotor_speeds
 
 PASS_COLOR, FAIL_COLOR = 'tab:green', 'tab:red'

@@ -67,7 +67,7 @@ def search(evaluate, step, tolerance, max_payload, probe_steps=2):
             'the DLCC reported is the threshold below the first failure')
     while hi - lo > tolerance:
         mid = 0.5 * (lo + hi)
-        if not lo < mid < hi:  # study.tolerance below the float spacing (fjr_dlcc.spec refuses)
+        if not lo < mid < hi:  # tolerance below the float spacing (study_spec refuses)
             result.notes.append(
                 f'bisection stopped with {lo!r} and {hi!r} kg {hi - lo:.3g} kg apart, more '
                 f'than the tolerance {tolerance:g} kg: no floating-point payload lies between '

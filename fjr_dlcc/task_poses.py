@@ -9,11 +9,12 @@ out of the solve, as fjr_sim.path.TaskPath does. Every refusal names its key.
 
 import numpy as np
 
-from fjr_dlcc.task_spec import ENDS
 from fjr_sim import ik
 from fjr_sim import robot as robots
-from fjr_sim.params import ANGLES, COORDINATES, ConfigError
+from fjr_sim.coordinates import ANGLES, COORDINATES
+from fjr_sim.params import ConfigError
 from fjr_sim.path import FIXED_TOLERANCE
+from fjr_sim.task_spec import ENDS
 
 SAME_RAD = 1e-9  # the ends of a task closer than this in every joint are one configuration
 

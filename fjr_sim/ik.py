@@ -54,7 +54,7 @@ import casadi as ca
 import numpy as np
 
 from fjr_sim.compiled import BufferedCall, compiled
-from fjr_sim.params import ANGLES, COORDINATES
+from fjr_sim.coordinates import ANGLES, COORDINATES
 
 ORDER = 4  # link_fl needs q⁗_d
 CHUNK = 250  # samples per compiled call (a path's last, partial call computes the rest padded)

@@ -5,8 +5,10 @@ The file is a ROS 2 parameters file (`/**: ros__parameters: {...}`) so that
 become dotted ROS parameter names (`robot.l1`). SI units and radians everywhere.
 
 This module holds the sections of the arm, its motors, path, integration, truth and sensing, and
-assembles them with the controller's (fjr_controller.spec) and the study's (fjr_dlcc.spec) into
-one Config; the fields' schema is fjr_sim.schema.
+assembles them with the controller's (fjr_sim.controller_spec), the study's (fjr_sim.study_spec)
+and the task's (fjr_sim.task_spec) into one Config; the fields' schema is fjr_sim.schema. Every
+section is pure schema, so the configuration is the lowest layer: the laws, trials and studies
+that read it live above (test/test_layers.py).
 """
 
 from dataclasses import MISSING, asdict, dataclass, field, fields, replace
@@ -15,10 +17,9 @@ from pathlib import Path
 
 import yaml
 
-from fjr_controller.spec import ControllerSpec
-from fjr_dlcc.spec import StudySpec
-from fjr_dlcc.task_spec import TaskSpec
 from fjr_sim.clock import sample_count
+from fjr_sim.controller_spec import ControllerSpec
+from fjr_sim.coordinates import COORDINATES
 from fjr_sim.limits import MAX_CONFIG_BYTES, MAX_SAMPLES, InputFileError, read_bounded_text
 from fjr_sim.params_yaml import load_yaml
 from fjr_sim.schema import (
@@ -36,6 +37,8 @@ from fjr_sim.schema import (
     text,
     validate_fields,
 )
+from fjr_sim.study_spec import StudySpec
+from fjr_sim.task_spec import TaskSpec
 
 PLANAR_KEYS = ('l1', 'l2', 'm1', 'm2', 'lc1', 'lc2', 'I1', 'I2', 'm_ee')
 
@@ -211,10 +214,6 @@ class Motor:
 
 ELBOWS = ('positive', 'negative')
 PATH_TYPES = ('cartesian', 'joint', 'bspline')
-# A cartesian path's coordinates of tip_frame in the base frame: its origin [m] and its
-# fixed-axis angles [rad], R = Rz(yaw)·Ry(pitch)·Rx(roll) (URDF's rpy).
-COORDINATES = ('x', 'y', 'z', 'roll', 'pitch', 'yaw')
-ANGLES = ('roll', 'pitch', 'yaw')
 
 
 def _coordinate(name, unit):

@@ -16,8 +16,9 @@ from scipy.interpolate import make_interp_spline
 
 from fjr_sim import bspline, ik
 from fjr_sim.clock import sample_blocks
+from fjr_sim.coordinates import ANGLES, COORDINATES
 from fjr_sim.kinematics import KinematicsError, elbow_cosine, first, inverse_jet, out_of_reach
-from fjr_sim.params import ANGLES, COORDINATES, ConfigError
+from fjr_sim.params import ConfigError
 
 ORDER = 4  # link_fl needs q⁗_d
 SPLINE_DEGREE = 9  # waypoints: C⁸, with q̇ = q̈ = q⃛ = q⁗ = 0 at both ends

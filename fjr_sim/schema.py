@@ -1,6 +1,6 @@
 """The parameter schema's building blocks: fields with a description, unit and allowed range.
 
-Each section of the configuration (fjr_sim.params, fjr_controller.spec, fjr_dlcc.spec) is a
+Each section of the configuration (fjr_sim.params and the *_spec modules beside it) is a
 frozen dataclass whose fields carry their description (with unit) and allowed range as metadata:
 `__post_init__` validates from it (validate_fields), and the nodes declare their ROS parameters
 from it (fjr_ros.parameters).

@@ -22,9 +22,10 @@ from reference.presets import make_urdfs
 from fjr_controller.trial import run_trial
 from fjr_sim import robot as robots
 from fjr_sim.clock import sample_count, sample_time
+from fjr_sim.coordinates import COORDINATES
 from fjr_sim.ik import arm_pose
 from fjr_sim.kinematics import cos_sin_jets, inverse_jet
-from fjr_sim.params import COORDINATES, ConfigError, load_config
+from fjr_sim.params import ConfigError, load_config
 from fjr_sim.path import PathError, TaskPath
 from fjr_sim.reference import CachedReference, desired_path, path_reference
 

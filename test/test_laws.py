@@ -12,6 +12,7 @@ under test are the compiled CasADi laws of fjr_controller.laws as the trial call
 
 from dataclasses import replace
 import functools
+from pathlib import Path
 import re
 
 import numpy as np
@@ -19,6 +20,7 @@ from numpy.testing import assert_allclose
 import pytest
 import sympy as sp
 
+from fjr_controller import laws
 from fjr_controller.engine import design_state_function
 from fjr_controller.laws import LAWS, law
 from fjr_controller.trial import Controller, setup_trial
@@ -281,9 +283,13 @@ def test_feedforward_is_rigid_inverse_dynamics(robot):
 def test_the_registry_holds_the_four_laws():
     """LAWS lists docs/design.md §1's four controllers in the study's order; law() looks them up.
 
-    An unknown name is refused naming the known ones.
+    Every module of fjr_controller/laws that defines a NAME is among them. An unknown name is
+    refused naming the known ones.
     """
     assert list(LAWS) == ['link_fl', 'rotor_fl', 'joint_fl', 'feedforward']
+    folder = Path(laws.__file__).parent  # every law module there is registered, none forgotten
+    assert {p.stem for p in folder.glob('*.py')
+            if re.search(r'^NAME = ', p.read_text(), re.M)} == set(LAWS)
     for name, entry in LAWS.items():
         assert law(name) is entry and entry.name == name and entry.summary
     message = "unknown controller.method 'pid'; known: link_fl, rotor_fl, joint_fl, feedforward"

@@ -21,13 +21,13 @@ from conftest import PAPER_YAML, REPO
 import numpy as np
 import pytest
 
-from fjr_dlcc import open_loop, optimize, task_spec
+from fjr_dlcc import open_loop, optimize
 from fjr_dlcc.flat_band import FlatBand
 from fjr_dlcc.payload_nlp import PayloadRange, Solution, kkt_residuals, unloaded
 from fjr_sim import bspline
 from fjr_sim import robot as robots
 from fjr_sim.arm import param_layout
-from fjr_sim.params import COORDINATES, ConfigError, config_from_dict, load_config
+from fjr_sim.params import ConfigError, config_from_dict, load_config
 from fjr_sim.params_yaml import dump_yaml, load_yaml
 from fjr_sim.reference import desired_path
 from fjr_sim.replay import replay
@@ -138,11 +138,6 @@ def test_seed_q_is_for_tip_poses(paper_config):
     """A joint-angle task refuses task.seed_q rather than ignoring it."""
     with pytest.raises(ConfigError, match=r'task\.seed_q is for tip poses'):
         _with_task(paper_config, seed_q=[0.0, 1.5])
-
-
-def test_the_task_coordinates_are_the_paths():
-    """task_spec's copy of the coordinate names (params imports it, so it cannot import them)."""
-    assert task_spec.COORDINATES == COORDINATES
 
 
 def test_tip_poses_solve_to_the_paper_tasks_angles(paper_config):

@@ -12,10 +12,9 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from fjr_controller.spec import ControllerSpec
-from fjr_dlcc.spec import StudySpec
 import fjr_sim
 from fjr_sim.arm import param_layout
+from fjr_sim.controller_spec import ControllerSpec
 from fjr_sim.params import (
     Config,
     ConfigError,
@@ -31,6 +30,7 @@ from fjr_sim.params import (
 )
 from fjr_sim.params_yaml import dump_yaml
 from fjr_sim.robot import parameters
+from fjr_sim.study_spec import StudySpec
 
 REPO = Path(__file__).resolve().parent.parent
 SECTION_CLASSES = {'robot': Robot, 'motor': Motor, 'path': PathSpec, 'controller': ControllerSpec,

@@ -181,7 +181,7 @@ def test_probe_steps_zero_does_not_probe():
 
 
 def test_a_tolerance_below_the_float_spacing_stops_at_adjacent_floats():
-    """A tolerance of 1e-300 kg (fjr_dlcc.spec refuses it; given to search here) ends the search.
+    """A tolerance of 1e-300 kg (the study section refuses it; given to search here) ends it.
 
     Reference: math.nextafter. The bisection stops when the midpoint equals an end: the DLCC and
     the first failure are adjacent doubles around thr, within a bound on the trials (the bracket

@@ -1,4 +1,4 @@
-"""The control laws, registered in one place: adding a law is one module here plus its tests.
+"""The control laws, one module each, registered by name in one place (METHODS, below).
 
 A law maps what the controller sees to rotor torques, as CasADi expressions over the
 controller's model (fjr_sim.arm.SymbolicArm), so the trial engine compiles it with the plant:
@@ -10,13 +10,18 @@ controller's model (fjr_sim.arm.SymbolicArm), so the trial engine compiles it wi
         gains  ascending gains k0 … k_{r−1}, r = relative_degree (fjr_controller.gains)
     design_state(arm, r0, pm) -> (th, θ̇) the springs the law's own model predicts at t = 0
 
-Each module defines LAW; the registry below lists them in the study's default order.
+Each module defines NAME (its own module name), RELATIVE_DEGREE, torque and design_state. The
+registry holds the module of each name in fjr_sim.controller_spec.METHODS, the choices of
+`controller.method` (kept with the configuration's schema, so that the configuration never
+imports a law), in the study's default order: adding a law is its module here, its name there,
+and its tests.
 """
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from importlib import import_module
 
-from fjr_controller.laws import feedforward, joint_fl, link_fl, rotor_fl
+from fjr_sim.controller_spec import METHODS
 
 
 @dataclass(frozen=True)
@@ -30,9 +35,14 @@ class Law:
     summary: str
 
 
-LAWS = {module.NAME: Law(module.NAME, module.RELATIVE_DEGREE, module.torque,
-                         module.design_state, module.__doc__.strip().splitlines()[0])
-        for module in (link_fl, rotor_fl, joint_fl, feedforward)}
+def _registered(name):
+    """The Law of module fjr_controller.laws.<name>."""
+    module = import_module(f'{__name__}.{name}')
+    return Law(module.NAME, module.RELATIVE_DEGREE, module.torque, module.design_state,
+               module.__doc__.strip().splitlines()[0])
+
+
+LAWS = {name: _registered(name) for name in METHODS}
 
 
 def law(method):

@@ -3,7 +3,7 @@
 from dataclasses import dataclass
 import math
 
-from fjr_controller.spec import METHODS
+from fjr_sim.controller_spec import METHODS
 from fjr_sim.schema import (
     POSITIVE,
     ConfigError,

@@ -14,11 +14,9 @@ count and the poses' reach are checked where the arm is known (fjr_dlcc.task_pos
 
 from dataclasses import dataclass
 
+from fjr_sim.coordinates import COORDINATES
 from fjr_sim.schema import POSITIVE, ConfigError, number, numbers, optional, validate_fields
 
-# fjr_sim.params.COORDINATES (which imports this module): the tip frame's origin [m] and its
-# fixed-axis angles [rad]; test/test_optimize.py checks that the two agree.
-COORDINATES = ('x', 'y', 'z', 'roll', 'pitch', 'yaw')
 ENDS = (('q_start', 'tip_start'), ('q_end', 'tip_end'))
 
 

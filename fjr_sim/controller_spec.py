@@ -1,8 +1,11 @@
-"""The controller's section of the configuration: which law, its gains, rate and model."""
+"""The controller's section of the configuration: which law, its gains, rate and model.
+
+Pure schema, as every section is (fjr_sim.params assembles them): the laws themselves live in
+fjr_controller.laws, which registers one module per name of METHODS.
+"""
 
 from dataclasses import dataclass
 
-from fjr_controller.laws import LAWS
 from fjr_sim.schema import (
     NON_NEGATIVE,
     ConfigError,
@@ -13,7 +16,9 @@ from fjr_sim.schema import (
     validate_fields,
 )
 
-METHODS = tuple(LAWS)  # the registered laws, in the study's default order
+# The control laws a config may name, in the study's default order: each is the module
+# fjr_controller.laws.<name> (its registry is built from this tuple).
+METHODS = ('link_fl', 'rotor_fl', 'joint_fl', 'feedforward')
 INITIAL_STATES = ('design', 'rest')
 
 
