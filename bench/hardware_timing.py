@@ -10,12 +10,17 @@ mode holding it (what it does before and after a run on a real arm: the same law
 state), for --seconds, and reads the controller's own timing status (fjr_controller.timing, on
 /diagnostics): states per second, the latency from a state's stamp to its command leaving
 (p50, p99, max), the part of it spent in the controller (received → sent), the states not
-answered within their period, late and duplicated states. Conditions, side by side in one run:
-`idle`, then `hog` (one busy-looping process per core, ended by pid after). DDS stays on this
-host; every process it starts is stopped.
+answered within their period, late and duplicated states. Beside them, what the controller is
+not answerable for: how late the emulated arm sent its states after their stamps (its own
+`timing` status: `arm_*`, counted from the controller's first command), and, just before each
+condition starts its nodes, how late this machine wakes a lone real-time thread
+(bench/host_wakeup.py, --host-seconds: `host_*`), the floor under any loop here. Conditions,
+side by side in one run: `idle`, then `hog` (one busy-looping process per core, ended by pid
+after). DDS stays on this host; every process it starts is stopped.
 """
 
 import argparse
+import json
 import os
 from pathlib import Path
 import subprocess
@@ -35,14 +40,17 @@ from fjr_dlcc.launch_study import start, stop  # noqa: E402  (no rclpy at import
 PAPER = REPO / 'config' / 'paper.yaml'
 FIGURES = ('states', 'rate_hz', 'latency_p50_ms', 'latency_p99_ms', 'latency_max_ms',
            'arrival_p50_ms', 'arrival_p99_ms', 'processing_p50_ms', 'processing_p99_ms',
-           'unanswered_share', 'late_states', 'duplicated_states')
+           'unanswered_share', 'late_states', 'duplicated_states', 'arm_sent_late_p50_ms',
+           'arm_sent_late_p99_ms', 'arm_sent_after_period_share', 'host_late_p50_ms',
+           'host_late_p99_ms', 'host_late_p999_ms', 'host_over_0.5ms_share')
 
 
 def timing_status(domain, seconds):
     """The controller's timing (values) over `seconds` [s] once states flow.
 
     When its first timing status counts states, the controller is reset (its figures start
-    again: everything before was start-up); the figures are its last status after `seconds`.
+    again: everything before was start-up); the figures are its last status after `seconds`,
+    with the emulated arm's last one (`arm_` before its keys).
     """
     from diagnostic_msgs.msg import DiagnosticArray
     import rclpy
@@ -53,13 +61,17 @@ def timing_status(domain, seconds):
     context = Context()
     rclpy.init(context=context, domain_id=domain)
     node = rclpy.create_node('fjr_timing_bench', context=context)
-    statuses = []
+    statuses, arm = [], []
 
     def heard(array):
         for status in array.status:
             values = {kv.key: kv.value for kv in status.values}
-            if status.name == 'fjr/controller' and values.get('event') == 'timing':
+            if values.get('event') != 'timing':
+                continue
+            if status.name == 'fjr/controller':
                 statuses.append(values)
+            elif status.name == 'fjr/plant':
+                arm.append(values)
 
     node.create_subscription(DiagnosticArray, '/diagnostics', heard, 100)
     reset = node.create_client(Trigger, '/controller/reset')
@@ -80,7 +92,8 @@ def timing_status(domain, seconds):
         statuses.clear()
         spin_until(lambda: False, seconds)
         final = [v for v in statuses if v.get('final') == 'false']
-        return final[-1] if final else {}
+        return {**(final[-1] if final else {}),
+                **{f'arm_{k}': v for k, v in (arm[-1] if arm else {}).items()}}
     finally:
         node.destroy_node()
         rclpy.try_shutdown(context=context)
@@ -101,11 +114,21 @@ def measure(env, domain, seconds):
         stop(arm)
 
 
+def host_wakeups(seconds):
+    """bench/host_wakeup.py's figures over `seconds` [s], keys with `host_` before them."""
+    done = subprocess.run([sys.executable, str(REPO / 'bench' / 'host_wakeup.py'), '--seconds',
+                           str(seconds), '--json'], check=True, capture_output=True, text=True)
+    return {f'host_{k}': f'{v:.4g}' if isinstance(v, float) else str(v)
+            for k, v in json.loads(done.stdout).items()}
+
+
 def main(argv=None):
     """Print the timing figures idle and with a CPU hog."""
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--seconds', type=float, default=60.0, help='per condition [s]')
+    parser.add_argument('--host-seconds', type=float, default=10.0,
+                        help="the machine's own wake-ups before each condition [s]")
     parser.add_argument('--domain', type=int, default=150 + os.getpid() % 80)
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix='fjr-timing-') as top:
@@ -118,7 +141,8 @@ def main(argv=None):
             hogs = ([subprocess.Popen([sys.executable, '-c', 'while True: pass'])
                      for _ in range(os.cpu_count())] if condition == 'hog' else [])
             try:
-                results[condition] = measure(env, args.domain, args.seconds)
+                host = host_wakeups(args.host_seconds)
+                results[condition] = {**measure(env, args.domain, args.seconds), **host}
             finally:
                 for hog in hogs:
                     hog.kill()

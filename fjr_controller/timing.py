@@ -6,41 +6,14 @@ driver's clock is this one, so `published − stamp` is the state → command la
 the part of the period the command is late by. It splits into `received − stamp` (arrival: the
 driver's publishing and the transport, up to this node's thread) and `published − received`
 (processing: this node), which across machines is what remains comparable. Latencies are
-counted in a histogram of BIN_NS bins up to LONGEST_NS (constant memory for any run length), so
-percentiles are exact to a bin.
+counted in histograms (fjr_sim.histogram: constant memory, percentiles exact to a bin).
 
 A state counts as unanswered within its period when its command went out more than one period
 after its stamp (or it got none: `unanswered`); gaps between consecutive stamps of more than
 1.5 periods are late states, a stamp seen again a duplicate.
 """
 
-import numpy as np
-
-BIN_NS = 1_000  # histogram bin [ns]
-LONGEST_NS = 100_000_000  # latencies beyond go to the last bin (the largest is kept) [ns]
-
-
-class Histogram:
-    """Counts of nanosecond values in BIN_NS bins; percentiles exact to a bin."""
-
-    def __init__(self):
-        self.counts = np.zeros(LONGEST_NS // BIN_NS + 1, dtype=np.int64)
-        self.count = 0
-        self.largest = 0
-
-    def add(self, ns):
-        """Count one value [ns] (negative ones as 0)."""
-        ns = max(int(ns), 0)
-        self.counts[min(ns // BIN_NS, len(self.counts) - 1)] += 1
-        self.count += 1
-        self.largest = max(self.largest, ns)
-
-    def percentile(self, q):
-        """The q-th percentile [ns] (upper edge of its bin), 0 if empty."""
-        if not self.count:
-            return 0
-        k = int(np.searchsorted(np.cumsum(self.counts), q / 100.0 * self.count))
-        return min((k + 1) * BIN_NS, self.largest)
+from fjr_sim.histogram import Histogram
 
 
 class Timing:

@@ -16,10 +16,15 @@ and its driver publishes a stamped state every period. FreeRun is that, around f
   period that begins `timeout_ns` or more after a state went out with no command since (the
   hardware interface's command timeout: states the emulator could not publish in time, a
   burst, are nobody's to answer, so they do not count against the controller);
-* the payload is what is mounted: the plant's truth, unknown to the controller.
+* the payload is what is mounted: the plant's truth, unknown to the controller;
+* its punctuality: how late each state went out after its due time (`sent`), counted from the
+  first command on (the loop closed), so that a controller's latency can be told from the
+  emulator's own (`punctuality`). A real driver's share of it is its own.
 """
 
 from typing import NamedTuple
+
+from fjr_sim.histogram import Histogram
 
 MAX_BURST = 1000  # periods integrated at once at most: a timer late by more stops the arm
 
@@ -50,6 +55,8 @@ class FreeRun:
         self._began_commands = False  # a command came: from then on the timeout applies
         self._published = 0  # periods whose state went out
         self._ahead = None  # the next period's Sample, integrated ahead by prepare()
+        self._lateness = Histogram()  # sent − due of each state since the first command [ns]
+        self._sent_after_period = 0  # of them, sent more than a period late
 
     def command(self, tau):
         """A command `tau` [N·m] arrived: held from the next period on."""
@@ -79,6 +86,22 @@ class FreeRun:
         if out and self._waiting_since is None and self._began_commands:
             self._waiting_since = now_ns  # these go out now
         return out
+
+    def sent(self, sample, sent_ns):
+        """`sample` went out at `sent_ns` (monotonic): counted once a command has come."""
+        if self._began_commands:
+            late = sent_ns - sample.stamp_ns
+            self._lateness.add(late)
+            self._sent_after_period += late > self.period_ns
+
+    def punctuality(self):
+        """How late the states went out since the first command: counts, ms and a share."""
+        late, count = self._lateness, self._lateness.count
+        return {'states_sent': count,
+                'sent_late_p50_ms': late.percentile(50) / 1e6,
+                'sent_late_p99_ms': late.percentile(99) / 1e6,
+                'sent_late_max_ms': late.largest / 1e6,
+                'sent_after_period_share': self._sent_after_period / count if count else 0.0}
 
     def prepare(self):
         """Integrate the next period now, under the command held now (from its start on).

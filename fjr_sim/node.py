@@ -22,7 +22,8 @@ before would be lost). Free (`mode: free`, an emulated real arm, fjr_sim.free_ru
 `~/reset` the arm runs on the wall clock at the control rate, from rest at `rest_pose`, holding
 the last command, zero torque after `command_timeout`; it speaks only the ros2_control topics
 (/joint_states stamped with its clock, the commands), plus /robot_description, no /clock, and
-`payload` is what is mounted. Parameter changes take effect at `~/reset`.
+`payload` is what is mounted; every TIMING_S a `timing` status says how late its states went
+out (fjr_sim.free_run's punctuality). Parameter changes take effect at `~/reset`.
 
 What the plant did is reported as structured statuses on /diagnostics (fjr_sim.protocol): at
 each start what it applied, at each end how the trial ended. Nothing but the supervisor's own
@@ -101,6 +102,7 @@ from fjr_sim.topics import (
 CLOCK_STEPS_DEFAULT = 10
 LOOKUP_S = 0.5  # least wall time between two graph lookups of foreign publishers [s]
 MODES = ('lockstep', 'free')
+TIMING_S = 1.0  # how often the emulated arm reports its punctuality [s]
 
 
 class PlantNode(Node):
@@ -168,6 +170,7 @@ class PlantNode(Node):
         self.create_service(Trigger, '~/stop', self._on_stop)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.2, self._check_timeout, clock=steady)
+        self.create_timer(TIMING_S, self._publish_punctuality, clock=steady)
         self._ticker = None  # steps the arm in mode free
         self._run_id = 0
         self._running = False
@@ -463,6 +466,7 @@ class PlantNode(Node):
         springs = [k * (th - q) for k, q, th in zip(self._K, s[self._q], s[self._th])]
         effort = [*springs, *sample.applied]
         self._state_pub.publish(self._encoded(stamp, sample.measured, effort))
+        self._free.sent(sample, time.monotonic_ns())
         if self._true_pub_on:
             self._true_pub.publish(self._encoded(stamp, s, effort))
         if (sample.stamp_ns - self._steady0) // self._period_ns % self._clock_steps == 0:
@@ -485,6 +489,13 @@ class PlantNode(Node):
             if waited > self._timeout:
                 self._finish(f'no valid command answered step {self._plant.steps} within '
                              f'{self._timeout:g} s', ERROR, protocol.TIMEOUT)
+
+    def _publish_punctuality(self):
+        """Mode free: how late the arm's states went out (FreeRun.punctuality), every TIMING_S."""
+        with self._loop.lock:
+            if self._free is not None:
+                self._publish_status(OK, 'timing', {'event': protocol.TIMING,
+                                                    **self._free.punctuality()})
 
     def _publish_state(self):
         """The measured state on /joint_states, the true one (unless the same), /clock if due.

@@ -20,12 +20,13 @@ import pytest
 
 from fjr_controller.follower import Follower, LawRefusedError
 from fjr_controller.plan import ORDER, Plan, Segment, Stop, utilization
-from fjr_controller.timing import BIN_NS, Timing
+from fjr_controller.timing import Timing
 from fjr_controller.trial import evaluate_samples, evaluate_stamped, setup_trial, simulate_fast
 from fjr_dlcc.guided_search import GuidedSearch
 from fjr_dlcc.hardware_run import timing_fault
 from fjr_dlcc.search import search
 from fjr_sim.free_run import MAX_BURST, FellBehindError, FreeRun
+from fjr_sim.histogram import BIN_NS
 from fjr_sim.params import ConfigError, load_config
 from fjr_sim.plant import Plant
 from fjr_sim.realtime import DutyCap
@@ -208,6 +209,29 @@ def test_the_emulated_arm_is_the_plant_stepped_with_the_commands_held(paper_conf
     reference.step((0.01, -0.01))
     reference.step((0.1, 0.2))
     assert ahead.plant.state == reference.state
+
+
+def test_the_emulated_arm_counts_how_late_its_states_went_out(paper_config):
+    """From the first command on; reference: numpy's percentiles of the same delays, to one bin."""
+    c = paper_config
+    period = c.controller.period_ns
+    run = FreeRun(Plant(c.robot, c.motor, c.plant, 0.0, period, (0.2, 1.2, 0.2, 1.2, 0, 0, 0, 0)),
+                  period, 0, (0.0, 0.0), timeout_ns=5 * period)
+    for sample in run.advance(3 * period):  # before any command: start-up, not counted
+        run.sent(sample, sample.stamp_ns + 40 * period)
+    assert run.punctuality()['states_sent'] == 0
+    run.command((0.1, 0.2))
+    delays = np.random.default_rng(3).exponential(0.2 * period, 400).astype(int)
+    delays[::50] = 2 * period  # at least 8 of them more than a period late
+    for k, delay in enumerate(delays):
+        (sample,) = run.advance((4 + k) * period)
+        run.sent(sample, sample.stamp_ns + int(delay))
+    p = run.punctuality()
+    after = np.count_nonzero(delays > period)
+    assert p['states_sent'] == 400 and after >= 8 and p['sent_after_period_share'] == after / 400
+    for q in (50, 99):
+        assert abs(p[f'sent_late_p{q}_ms'] * 1e6 - np.percentile(delays, q)) <= BIN_NS
+    assert p['sent_late_max_ms'] == delays.max() / 1e6
 
 
 def test_timing_percentiles_and_counts():
