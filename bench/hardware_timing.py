@@ -1,7 +1,7 @@
 """The controller on the wall clock against a 1 kHz arm: latency and states not answered in time.
 
-    python bench/hardware_timing.py                 # 60 s idle, then 60 s with a CPU hog
-    python bench/hardware_timing.py --seconds 20
+    python bench/hardware_timing.py                 # 60 s idle, cores kept awake, CPU hog
+    python bench/hardware_timing.py --seconds 20 --conditions idle,awake,idle,awake
 
 Builds the package (as run.sh does, bench/ros_speed.py's helpers), then per condition starts
 fjr's emulated arm (`ros2 run fjr plant` in mode free: a simulated arm stepped at 1 kHz on the
@@ -15,11 +15,14 @@ not answerable for: how late the emulated arm sent its states after their stamps
 `timing` status: `arm_*`, counted from the controller's first command), and, just before each
 condition starts its nodes, how late this machine wakes a lone real-time thread
 (bench/host_wakeup.py, --host-seconds: `host_*`), the floor under any loop here. Conditions,
-side by side in one run: `idle`, then `hog` (one busy-looping process per core, ended by pid
-after). DDS stays on this host; every process it starts is stopped.
+side by side in one run: `idle`; `awake`, the cores kept from halting as
+`launch_hardware --keep-cores-awake` does (fjr_sim.cores_awake: an idle-priority spinner per
+core, PM QoS); `hog`, one busy-looping process per core at normal priority. Spinners and hogs
+are ended by pid after. DDS stays on this host; every process it starts is stopped.
 """
 
 import argparse
+import contextlib
 import json
 import os
 from pathlib import Path
@@ -36,6 +39,7 @@ sys.path.insert(0, str(REPO / 'bench'))
 from ros_speed import build_workspace, workspace_environment  # noqa: E402
 
 from fjr_dlcc.launch_study import start, stop  # noqa: E402  (no rclpy at import)
+from fjr_sim.cores_awake import CoresAwake  # noqa: E402
 
 PAPER = REPO / 'config' / 'paper.yaml'
 FIGURES = ('states', 'rate_hz', 'latency_p50_ms', 'latency_p99_ms', 'latency_max_ms',
@@ -114,6 +118,35 @@ def measure(env, domain, seconds):
         stop(arm)
 
 
+CONDITIONS = ('idle', 'awake', 'hog')
+
+
+@contextlib.contextmanager
+def load(condition):
+    """The machine as `condition` (CONDITIONS) has it, while held."""
+    if condition == 'awake':
+        with CoresAwake():
+            yield
+        return
+    hogs = ([subprocess.Popen([sys.executable, '-c', 'while True: pass'])
+             for _ in range(os.cpu_count())] if condition == 'hog' else [])
+    try:
+        yield
+    finally:
+        for hog in hogs:
+            hog.kill()
+            hog.wait()
+
+
+def conditions(text):
+    """--conditions: names of CONDITIONS, comma-separated."""
+    names = text.split(',')
+    unknown = [n for n in names if n not in CONDITIONS]
+    if unknown:
+        raise argparse.ArgumentTypeError(f'{unknown[0]!r} is not one of {", ".join(CONDITIONS)}')
+    return names
+
+
 def host_wakeups(seconds):
     """bench/host_wakeup.py's figures over `seconds` [s], keys with `host_` before them."""
     done = subprocess.run([sys.executable, str(REPO / 'bench' / 'host_wakeup.py'), '--seconds',
@@ -123,10 +156,13 @@ def host_wakeups(seconds):
 
 
 def main(argv=None):
-    """Print the timing figures idle and with a CPU hog."""
+    """Print the timing figures under each condition."""
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--seconds', type=float, default=60.0, help='per condition [s]')
+    parser.add_argument('--conditions', type=conditions, default=list(CONDITIONS),
+                        help=f'comma-separated, run in this order, repeats allowed (of '
+                             f'{", ".join(CONDITIONS)})')
     parser.add_argument('--host-seconds', type=float, default=10.0,
                         help="the machine's own wake-ups before each condition [s]")
     parser.add_argument('--domain', type=int, default=150 + os.getpid() % 80)
@@ -137,16 +173,12 @@ def main(argv=None):
         env = workspace_environment(top, args.domain)
         os.environ.update(env)  # the ament index of this process too (executable lookups)
         results = {}
-        for condition in ('idle', 'hog'):
-            hogs = ([subprocess.Popen([sys.executable, '-c', 'while True: pass'])
-                     for _ in range(os.cpu_count())] if condition == 'hog' else [])
-            try:
+        for k, condition in enumerate(args.conditions):
+            label = condition + (f' {args.conditions[:k].count(condition) + 1}'
+                                 if args.conditions.count(condition) > 1 else '')
+            with load(condition):
                 host = host_wakeups(args.host_seconds)
-                results[condition] = {**measure(env, args.domain, args.seconds), **host}
-            finally:
-                for hog in hogs:
-                    hog.kill()
-                    hog.wait()
+                results[label] = {**measure(env, args.domain, args.seconds), **host}
     print(f'\nthe controller at 1 kHz against the emulated arm, {args.seconds:g} s each')
     print('| figure | ' + ' | '.join(results) + ' |')
     print('|---|' + '---:|' * len(results))

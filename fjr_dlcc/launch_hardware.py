@@ -16,6 +16,7 @@ another process of the run died, 2 on bad arguments.
 """
 
 import argparse
+import contextlib
 import os
 import signal
 import sys
@@ -32,6 +33,7 @@ from fjr_dlcc.launch_study import (
     stop_all,
     watch,
 )
+from fjr_sim.cores_awake import CoresAwake
 from fjr_sim.params import ConfigError, default_config_path, load_config
 
 
@@ -49,6 +51,10 @@ def parser():
                    help='the guided DLCC: mount each proposed payload, press Enter')
     p.add_argument('--emulated', action='store_true',
                    help="start fjr's emulated arm (the plant node in mode free) as the arm")
+    p.add_argument('--keep-cores-awake', action='store_true',
+                   help="keep this machine's cores from halting while the run lasts (PM QoS "
+                        'and an idle spinner per core: fjr_sim.cores_awake); costs its idle '
+                        'time')
     p.add_argument('--rest-pose', type=floats,
                    help="--emulated: link angles it starts at rest at [rad] (default: the "
                         "path's start)")
@@ -69,12 +75,23 @@ def main(argv=None):
     env = dict(os.environ)
     env.setdefault(DISCOVERY_RANGE, 'LOCALHOST')
     try:
-        with domain_claim(), merged_params(config) as params:
+        with domain_claim(), merged_params(config) as params, awake(args.keep_cores_awake):
             return run(args, names, env, ['--params-file', params, '-p', 'use_sim_time:=false'],
                        signalled)
     except (DomainInUseError, ValueError) as error:  # ValueError: ROS_DOMAIN_ID not a number
         print(f'error: {error}', file=sys.stderr)
         return 2
+
+
+@contextlib.contextmanager
+def awake(keep):
+    """With `keep`, the machine's cores kept awake meanwhile (fjr_sim.cores_awake), said so."""
+    if not keep:
+        yield
+        return
+    with CoresAwake() as cores:
+        print(f'keeping the cores awake: {"; ".join(cores.notes)}', flush=True)
+        yield
 
 
 def run(args, names, env, common, signalled):

@@ -18,8 +18,9 @@ and its driver publishes a stamped state every period. FreeRun is that, around f
   burst, are nobody's to answer, so they do not count against the controller);
 * the payload is what is mounted: the plant's truth, unknown to the controller;
 * its punctuality: how late each state went out after its due time (`sent`), counted from the
-  first command on (the loop closed), so that a controller's latency can be told from the
-  emulator's own (`punctuality`). A real driver's share of it is its own.
+  first command of the current command tag on (the loop closed; a controller's reset changes
+  its tag and restarts the count, as it does the controller's own timing), so that a
+  controller's latency can be told from the emulator's (`punctuality`).
 """
 
 from typing import NamedTuple
@@ -55,11 +56,14 @@ class FreeRun:
         self._began_commands = False  # a command came: from then on the timeout applies
         self._published = 0  # periods whose state went out
         self._ahead = None  # the next period's Sample, integrated ahead by prepare()
-        self._lateness = Histogram()  # sent − due of each state since the first command [ns]
+        self._tag = None  # the label of the commands (fjr_controller's tag)
+        self._lateness = Histogram()  # sent − due of each state since the tag's first command
         self._sent_after_period = 0  # of them, sent more than a period late
 
-    def command(self, tau):
-        """A command `tau` [N·m] arrived: held from the next period on."""
+    def command(self, tau, tag=''):
+        """A command `tau` [N·m] tagged `tag` arrived: held from the next period on."""
+        if tag != self._tag:  # another controller, or one reset: its own count
+            self._tag, self._lateness, self._sent_after_period = tag, Histogram(), 0
         self._command = tuple(tau)
         self._began_commands = True
         self._waiting_since = None
@@ -95,7 +99,7 @@ class FreeRun:
             self._sent_after_period += late > self.period_ns
 
     def punctuality(self):
-        """How late the states went out since the first command: counts, ms and a share."""
+        """How late the states went out since the tag's first command: count, ms and a share."""
         late, count = self._lateness, self._lateness.count
         return {'states_sent': count,
                 'sent_late_p50_ms': late.percentile(50) / 1e6,

@@ -23,7 +23,8 @@ before would be lost). Free (`mode: free`, an emulated real arm, fjr_sim.free_ru
 the last command, zero torque after `command_timeout`; it speaks only the ros2_control topics
 (/joint_states stamped with its clock, the commands), plus /robot_description, no /clock, and
 `payload` is what is mounted; every TIMING_S a `timing` status says how late its states went
-out (fjr_sim.free_run's punctuality). Parameter changes take effect at `~/reset`.
+out since the current command tag's first command (fjr_sim.free_run's punctuality). Parameter
+changes take effect at `~/reset`.
 
 What the plant did is reported as structured statuses on /diagnostics (fjr_sim.protocol): at
 each start what it applied, at each end how the trial ended. Nothing but the supervisor's own
@@ -381,7 +382,7 @@ class PlantNode(Node):
                 f'[tau1 … tau{n}] N·m', throttle_duration_sec=1.0)
             return
         if self._free is not None:
-            self._free.command(tuple(data))
+            self._free.command(tuple(data), command_tag(msg))
             return
         if not self._running:
             return
@@ -398,8 +399,7 @@ class PlantNode(Node):
         graph: every publisher on the command topic but the expected controller (looked up at
         most every LOOKUP_S while foreign commands arrive), and the tag's node if it has one.
         """
-        dim = msg.layout.dim
-        label = dim[0].label if dim else ''
+        label = command_tag(msg)
         if label == self._source:
             return True
         self._foreign += 1
@@ -573,6 +573,12 @@ class PlantNode(Node):
         if self._ticker is not None:
             self._ticker.stop(join)
             self._ticker = None
+
+
+def command_tag(msg):
+    """The tag of a command (its layout.dim[0].label: fjr_controller's), '' if it has none."""
+    dim = msg.layout.dim
+    return dim[0].label if dim else ''
 
 
 def marker(style, frame_id=''):

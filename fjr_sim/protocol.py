@@ -11,8 +11,8 @@ A supervisor learns what a node did from these structured statuses, never from l
     `foreign_commands`, `foreign_publishers`, `interference` (what another node did, or ''),
     `payload_kg`, `command_source`.
   * `timing` (mode free, the emulated arm, every second): how late its states went out since
-    the first command, fjr_sim.free_run's punctuality (`states_sent`, `sent_late_p50_ms`,
-    `sent_late_p99_ms`, `sent_late_max_ms`, `sent_after_period_share`).
+    the current command tag's first command, fjr_sim.free_run's punctuality (`states_sent`,
+    `sent_late_p50_ms`, `sent_late_p99_ms`, `sent_late_max_ms`, `sent_after_period_share`).
 `fjr/controller` (hardware_id fjr_controller), key `event`:
   * `reset`: the law was (re)built. `tag` (the label its commands carry from now on),
     `generation` (resets since the node started), `request` (its `request` parameter: the

@@ -212,7 +212,10 @@ def test_the_emulated_arm_is_the_plant_stepped_with_the_commands_held(paper_conf
 
 
 def test_the_emulated_arm_counts_how_late_its_states_went_out(paper_config):
-    """From the first command on; reference: numpy's percentiles of the same delays, to one bin."""
+    """From a tag's first command on; reference: numpy's percentiles of the delays, to one bin.
+
+    A new tag (a reset controller) starts the count again.
+    """
     c = paper_config
     period = c.controller.period_ns
     run = FreeRun(Plant(c.robot, c.motor, c.plant, 0.0, period, (0.2, 1.2, 0.2, 1.2, 0, 0, 0, 0)),
@@ -220,11 +223,15 @@ def test_the_emulated_arm_counts_how_late_its_states_went_out(paper_config):
     for sample in run.advance(3 * period):  # before any command: start-up, not counted
         run.sent(sample, sample.stamp_ns + 40 * period)
     assert run.punctuality()['states_sent'] == 0
-    run.command((0.1, 0.2))
+    run.command((0.1, 0.2), '/controller#1.0')
+    for sample in run.advance(4 * period):  # the first controller's, then it is reset
+        run.sent(sample, sample.stamp_ns + 40 * period)
+    assert run.punctuality()['states_sent'] == 1
+    run.command((0.1, 0.2), '/controller#1.1')
     delays = np.random.default_rng(3).exponential(0.2 * period, 400).astype(int)
     delays[::50] = 2 * period  # at least 8 of them more than a period late
     for k, delay in enumerate(delays):
-        (sample,) = run.advance((4 + k) * period)
+        (sample,) = run.advance((5 + k) * period)
         run.sent(sample, sample.stamp_ns + int(delay))
     p = run.punctuality()
     after = np.count_nonzero(delays > period)
