@@ -182,7 +182,8 @@ def test_a_trial_that_starts_past_the_runaway_limits_ends_at_once(ros_nodes, ros
 def test_mode_free_runs_an_emulated_arm_on_the_wall_clock(ros_nodes, ros_probe, pytestconfig):
     """Mode free: at rest at rest_pose, states on the period grid, commands held, then none.
 
-    The last command is held for command_timeout, then zero torque; no /clock.
+    The last command is held for command_timeout, then zero torque; no /clock. Every second it
+    says how late its states went out since the first command (a `timing` status of fjr/plant).
 
     Reference: the rest state written out (the paper arm has no gravity: the springs are
     unloaded and the holding torque is 0); the applied torque is the rotor effort of each state.
@@ -192,6 +193,7 @@ def test_mode_free_runs_an_emulated_arm_on_the_wall_clock(ros_nodes, ros_probe, 
     probe = ros_probe
     _, states = probe.collect('/joint_states', JointState)
     _, clock = probe.collect('/clock', Clock)
+    _, diagnostics = probe.collect('/diagnostics', DiagnosticArray)
     publisher = probe.publisher(COMMAND_TOPIC, Float64MultiArray)
     assert probe.spin_until(lambda: len(states) >= 300, 60), f'{len(states)} states'
     period = 1_000_000
@@ -213,7 +215,18 @@ def test_mode_free_runs_an_emulated_arm_on_the_wall_clock(ros_nodes, ros_probe, 
     assert 200_000_000 + period <= held_ns <= 250_000_000, held_ns
     held = held_ns / 1e9
     assert clock == []
-    report(pytestconfig, f'\nmode free: the command held {held:.3f} s, then zero torque')
+
+    def punctuality():
+        return [{kv.key: kv.value for kv in status.values} for array in diagnostics
+                for status in array.status if status.name == 'fjr/plant'
+                and any(kv.key == 'event' and kv.value == 'timing' for kv in status.values)]
+
+    assert probe.spin_until(lambda: any(int(v['states_sent']) >= 100 for v in punctuality()), 10)
+    sent = next(v for v in punctuality() if int(v['states_sent']) >= 100)
+    p50, p99, largest = (float(sent[f'sent_late_{k}_ms']) for k in ('p50', 'p99', 'max'))
+    assert 0.0 <= p50 <= p99 <= largest and 0.0 <= float(sent['sent_after_period_share']) <= 1
+    report(pytestconfig, f'\nmode free: the command held {held:.3f} s, then zero torque; '
+           f'its states went out p50 {p50:.3f} ms, p99 {p99:.3f} ms late')
 
 
 def stamps_of(messages):
