@@ -32,10 +32,7 @@ class SubscriptionLoop:
     0.28 ms with this loop). This thread waits on the per-step subscriptions alone, with rclpy's
     own WaitSet binding as rclpy.wait_for_message does (rclpy pinned in requirements.txt), and
     runs their callbacks under `lock`; the node's executor callbacks take `lock` too, so no two
-    callbacks of the node run at once. A subscription the thread is told not to serve (`serve`)
-    is left to `take`, called from a thread of the node's own (the emulated arm's, which takes
-    its commands as each period begins: one thread fewer to share the interpreter with). Stop
-    it before the node is destroyed.
+    callbacks of the node run at once. Stop it before the node is destroyed.
     """
 
     POLL_NS = 100_000_000  # longest wait before looking whether to stop [ns]
@@ -47,7 +44,6 @@ class SubscriptionLoop:
         self._cap = None  # then its DutyCap (fjr_sim.realtime)
         self._group = _LoopOnly()
         self._entries = []
-        self._unserved = set()  # subscriptions left to take()
         self._stopping = threading.Event()
         self._thread = None
 
@@ -57,23 +53,6 @@ class SubscriptionLoop:
             kind, topic, callback, qos, callback_group=self._group, raw=raw)
         self._entries.append((subscription, callback))
         return subscription
-
-    def serve(self, subscription, served):
-        """Whether this thread takes `subscription`'s messages (from its next wait on)."""
-        if served:
-            self._unserved.discard(subscription)
-        else:
-            self._unserved.add(subscription)
-
-    def take(self, subscription):
-        """Every message of `subscription` waiting now, through its callback, in this thread.
-
-        The caller holds `lock`. For a subscription not served by the loop's thread (`serve`).
-        """
-        callback = next(c for s, c in self._entries if s is subscription)
-        while (taken := subscription.handle.take_message(subscription.msg_type,
-                                                         subscription.raw)) is not None:
-            callback(taken[0])
 
     def start(self):
         """Serve the subscriptions from now on."""
@@ -92,17 +71,13 @@ class SubscriptionLoop:
         if self._on_start is not None and self._on_start():
             self._cap = DutyCap()
         context = self._node.context
-        entries = [(s, s.handle, s.handle.pointer, s.msg_type, s.raw, s.topic_name, callback)
+        entries = [(s.handle, s.handle.pointer, s.msg_type, s.raw, s.topic_name, callback)
                    for s, callback in self._entries]
         wait_set = _rclpy.WaitSet(len(entries), 0, 0, 0, 0, 0, context.handle)
         while not self._stopping.is_set() and context.ok():
-            served = [e for e in entries if e[0] not in self._unserved]
-            if not served:  # (rcl refuses to wait on nothing)
-                self._stopping.wait(self.POLL_NS / 1e9)
-                continue
             try:
                 wait_set.clear_entities()
-                for _, handle, *_ in served:
+                for handle, *_ in entries:
                     wait_set.add_subscription(handle)
                 wait_set.wait(self.POLL_NS)
             except Exception:  # the context was shut down meanwhile (Ctrl-C)
@@ -110,7 +85,7 @@ class SubscriptionLoop:
                     raise
                 return
             ready = wait_set.get_ready_entities('subscription')
-            for _, handle, pointer, msg_type, raw, topic, callback in served:
+            for handle, pointer, msg_type, raw, topic, callback in entries:
                 if pointer not in ready:
                     continue
                 taken = handle.take_message(msg_type, raw)

@@ -284,7 +284,6 @@ class PlantNode(Node):
         self._applied = (0.0,) * self._plant.n
         self._rejected = 0
         self._free = None
-        self._loop.serve(self._command_sub, mode != 'free')  # free: the arm's thread takes them
         if mode == 'free':
             self._start_free(hold)
 
@@ -443,7 +442,6 @@ class PlantNode(Node):
         try:
             for sample in self._free.advance(time.monotonic_ns()):
                 self._publish_free(sample)
-            self._loop.take(self._command_sub)  # what came by now: held from the next period
         except _rclpy.RCLError:
             if self.context.ok():
                 raise
