@@ -460,6 +460,7 @@ class Probe:
             raise
         self.qos = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
         self._clients = {}
+        self._collecting = {}  # topic: this node's subscriptions made by collect()
 
     def close(self):
         """Destroy the node and shut its context down."""
@@ -475,6 +476,7 @@ class Probe:
         """(subscription, list) that receives every message on `topic` while spinning."""
         received = []
         subscription = self.node.create_subscription(msg_type, topic, received.append, self.qos)
+        self._collecting.setdefault(topic, []).append(subscription)
         return subscription, received
 
     def publisher(self, topic, msg_type):
@@ -501,14 +503,18 @@ class Probe:
         """Wait until the named nodes publish and subscribe the given topics, then settle.
 
         `publishers` and `subscribers` map topics to node names, e.g. {'/clock': {'plant'}}, as
-        this node's view of the graph shows them. The settle time lets DDS finish matching the
-        endpoints it has discovered between the other nodes.
+        this node's view of the graph shows them, and until this node's own `collect`
+        subscriptions on those topics are matched with as many publishers (a message sent before
+        would not reach them). The settle time lets DDS finish matching the endpoints it has
+        discovered between the other nodes.
         """
         def nodes_on(info):
             return {endpoint.node_name for endpoint in info}
 
         def ready():
             return (all(set(names) <= nodes_on(self.node.get_publishers_info_by_topic(topic))
+                        and all(s.get_publisher_count() >= len(names)
+                                for s in self._collecting.get(topic, ()))
                         for topic, names in (publishers or {}).items())
                     and all(set(names) <= nodes_on(self.node.get_subscriptions_info_by_topic(
                         topic)) for topic, names in (subscribers or {}).items()))
