@@ -106,6 +106,13 @@ def _header(stamp_ns, frame_id):
     return buf
 
 
+def _element_header(buf, stamp, frame_id):
+    """A std_msgs/Header inside a sequence's element: aligned, `stamp` (packed), `frame_id`."""
+    _pad(buf, 4)
+    buf += stamp
+    _string(buf, frame_id)
+
+
 @functools.lru_cache(maxsize=64)
 def _header_and_names(frame_id, names):
     """The JointState bytes after the stamp up to its position array (constant per trial)."""
@@ -170,9 +177,7 @@ def encode_tf_message(stamp_ns, frame_id, transforms):
     buf += _U32.pack(len(transforms))
     stamp = _time(stamp_ns)
     for child, translation, rotation in transforms:
-        _pad(buf, 4)
-        buf += stamp
-        _string(buf, frame_id)
+        _element_header(buf, stamp, frame_id)
         _string(buf, child)
         _pad(buf, 8)
         buf += _POSE.pack(*translation, *rotation)
@@ -191,9 +196,7 @@ def encode_marker_array(stamp_ns, frame_id, markers):
     buf += _U32.pack(len(markers))
     stamp = _time(stamp_ns)
     for style, position, points in markers:
-        _pad(buf, 4)
-        buf += stamp
-        _string(buf, frame_id)
+        _element_header(buf, stamp, frame_id)
         _string(buf, style.ns)
         _pad(buf, 4)
         buf += _MARKER_KIND.pack(style.id, style.type, ADD)
