@@ -4,11 +4,12 @@ A control loop over ROS is a chain of wake-ups across threads and processes: the
 publisher wakes the controller's DDS thread, which wakes the controller's loop, and back. A
 thread woken on another core reaches it by an inter-processor interrupt; a core that halted
 when it had nothing to run takes long to wake, and on a virtual machine the host must first run
-the halted virtual CPU again. bench/hardware_timing.py measures it here: at idle the
-controller's latency p99 is about twice what it is with every core busy, while one thread woken
-by its own timer (bench/host_wakeup.py) is not slowed. Real-time set-ups keep their cores out
-of idle states for this (the kernel's idle=poll, or PM QoS); CoresAwake does both from user
-space, for as long as it is held:
+the halted virtual CPU again. bench/hardware_timing.py measures it here (README, "On a real
+arm"): with the cores kept awake, a lone real-time thread's wake-up p99 stayed at 0.03–0.08 ms
+in every run, against up to 1 ms idle, and the controller's latency p99 was 0.9–1.4 ms
+against 1.1–8.3 ms idle. Real-time set-ups keep their cores out of idle states for this (the
+kernel's idle=poll, or PM QoS); CoresAwake does the like of both from user space, for as long
+as it is held:
 
 * PM QoS: /dev/cpu_dma_latency held open at 0 µs (no deep idle state; takes effect where the
   kernel has a cpuidle driver; writing it needs root);
