@@ -26,7 +26,7 @@ def _script_block(node):
 
 
 def imported(path, script=True):
-    """The fjr module names a source file imports, anywhere in it (but its script: `script`)."""
+    """The fjr module names a source file imports, anywhere (its script block only if `script`)."""
     tree = ast.parse(path.read_text(), str(path))
     if not script:
         tree.body = [node for node in tree.body if not _script_block(node)]
