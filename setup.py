@@ -13,6 +13,7 @@ setup(
     version=version,
     packages=find_packages(include=['fjr_sim', 'fjr_sim.*', 'fjr_controller', 'fjr_controller.*',
                                     'fjr_dlcc', 'fjr_dlcc.*', 'fjr_ros', 'fjr_ros.*']),
+    package_data={'fjr_sim': ['timed_sender.c']},  # built at first use (fjr_sim.timed_sender)
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
@@ -21,7 +22,7 @@ setup(
         ('share/' + package_name + '/launch', glob('launch/*.py')),
     ],
     install_requires=['setuptools'],
-    zip_safe=True,
+    zip_safe=False,  # timed_sender.c is read from the installed package
     maintainer='fjr developers',
     maintainer_email='fjr@example.com',
     description='Dynamic load carrying capacity of a flexible-joint robot.',

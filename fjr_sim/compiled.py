@@ -98,10 +98,10 @@ def compiler():
     return cc, out.stdout.splitlines()[0] if out.stdout else cc
 
 
-def _key(source, version):
+def _key(source, version, flags=FLAGS):
     """The cache key of C text `source` built by the compiler of `version` (24 hex digits)."""
     h = hashlib.sha256()
-    for part in (source, version, ' '.join(FLAGS), ca.__version__, platform.machine()):
+    for part in (source, version, ' '.join(flags), ca.__version__, platform.machine()):
         h.update(part.encode())
         h.update(b'\0')
     return h.hexdigest()[:24]
@@ -143,15 +143,38 @@ def compiled(f):
             f'fjr: could not write the C text of {f.name()} under {tempfile.gettempdir()} '
             f'({error.strerror}; is the disk full?): free space there, or set TMPDIR to a '
             'private folder with room') from error
-    stem = cache_key(f, source)
+    return _cached(found[0], cache_key(f, source), f.name(), source, FLAGS,
+                   lambda path, stem: _load(path, stem, f))
+
+
+def c_library(name, source, flags):
+    """Hand-written C text `source` built with `flags`, cached, loaded with ctypes.
+
+    Cached as compiled()'s Functions are; None without a C compiler; CacheError as compiled().
+
+    `flags` follow the source file on the compiler's command line (include folders, libraries).
+    """
+    found = compiler()
+    if found is None:
+        return None
+    flags = (*FLAGS, *flags)
+    return _cached(found[0], f'{name}_{_key(source, found[1], flags)}', name, source, flags,
+                   lambda path, stem: ctypes.CDLL(path))
+
+
+def _cached(cc, stem, name, source, flags, load):
+    """`load(path, stem)` of <stem>.so: a verified one from the cache, else built.
+
+    It is built from `source` (C file `name`.c) with `flags` by `cc`.
+    """
     folder = cache_dir()
     fd = _open_folder(folder)
     try:
         _remove_dead_partials(fd, folder)
         data = _verified(fd, folder, stem)
         if data is None:
-            data = _build(found[0], fd, folder, stem, f.name(), source)
-        return _load(fd, folder, stem, data, f)
+            data = _build(cc, fd, folder, stem, name, source, flags)
+        return _loaded_copy(fd, folder, stem, data, load)
     finally:
         os.close(fd)
 
@@ -333,8 +356,8 @@ def _write_new(fd, name, data):
         raise
 
 
-def _build(cc, fd, folder, stem, name, source):
-    """Compile C text `source` (Function `name`) into <stem>.so and its .sha256; its bytes.
+def _build(cc, fd, folder, stem, name, source, flags):
+    """Compile C text `source` (file `name`.c) with `flags`: <stem>.so, its .sha256, bytes.
 
     All of it happens in a partial folder: the C text, gcc's temporary files and its output,
     which is renamed into place after its sha256 is recorded.
@@ -346,7 +369,8 @@ def _build(cc, fd, folder, stem, name, source):
     try:
         with _writing(folder / work / f'{name}.c'):
             _write_new(work_fd, f'{name}.c', source.encode())
-        _run_compiler([cc, *FLAGS, '-o', 'lib.so', f'{name}.c', '-lm'], work_fd, folder / work)
+        _run_compiler([cc, *flags[:len(FLAGS)], '-o', 'lib.so', f'{name}.c',
+                       *flags[len(FLAGS):], '-lm'], work_fd, folder / work)
         with _writing(folder / library):
             built = os.open('lib.so', _READ, dir_fd=work_fd)
             with os.fdopen(built, 'rb') as file:
@@ -409,8 +433,8 @@ def _stop(process):
             continue
 
 
-def _load(fd, folder, stem, data, f):
-    """Casadi.external of a private copy of verified bytes `data`, or f if that fails (warned).
+def _loaded_copy(fd, folder, stem, data, load):
+    """`load(path, stem)` of a private copy of verified bytes `data`.
 
     The copy is loaded through the folder's descriptor and unlinked once loaded; its name is
     new in this process, so the loader cannot mistake it for a library it loaded before.
@@ -418,18 +442,23 @@ def _load(fd, folder, stem, data, f):
     copy = _partial(f'{stem}.load')
     with _writing(folder / copy):
         _write_new(fd, copy, data)
-    path = f'/proc/self/fd/{fd}/{copy}'
+    try:
+        return load(f'/proc/self/fd/{fd}/{copy}', folder / stem)
+    finally:
+        os.unlink(copy, dir_fd=fd)
+
+
+def _load(path, stem, f):
+    """Casadi.external of the library at `path`, or f if that fails (warned)."""
     try:
         return ca.external(f.name(), path)
     except RuntimeError as error:
         lines = str(error).splitlines()
         why = next((line.split(f'{path}: ', 1)[1] for line in lines
                     if f'Error code: {path}: ' in line), lines[0] if lines else '')
-        _warn_once('load', f'fjr: could not load {folder / stem}.so ({why}); trials run in '
+        _warn_once('load', f'fjr: could not load {stem}.so ({why}); trials run in '
                    "CasADi's virtual machine (same results, slower)")
         return f
-    finally:
-        os.unlink(copy, dir_fd=fd)
 
 
 class BufferedCall:

@@ -5,17 +5,18 @@ control rate with whatever command the hardware last got (forward_command_contro
 and its driver publishes a stamped state every period. FreeRun is that, around fjr_sim.plant:
 
 * time: sample k is due at `start_ns + k·period`; `advance(now_ns)` integrates every period due
-  by now (one fixed period each, never the measured wall time: a late timer makes a burst of
+  by now (one fixed period each, never the measured wall time: a late caller makes a burst of
   states, as a driver that stalled and caught up does) and returns them to publish, each
-  stamped with its due time (the driver's clock);
-* the command: the last one received when a period begins is held over it (zero-order hold;
-  `prepare` integrates the next period as a state goes out, so that the state after it is
-  ready at its due time, and a command arriving during a period acts from the next, as
-  ros2_control's read, update, write cycle has it); before the first one, the torque that
-  holds the arm at rest where it started (its brakes, in effect); zero torque over every
-  period that begins `timeout_ns` or more after a state went out with no command since (the
-  hardware interface's command timeout: states the emulator could not publish in time, a
-  burst, are nobody's to answer, so they do not count against the controller);
+  stamped with its due time (the driver's clock); `advance(next_due_ns)` is the next one,
+  integrated ahead of its time;
+* the command: the last one received when a period begins is held over it (zero-order hold:
+  one received during a period acts from the next, as ros2_control's read, update, write
+  cycle has it, however early or late the period is integrated, since `command` is told when
+  each was received); before the first one, the torque that holds the arm at rest where it
+  started (its brakes, in effect); zero torque over every period that begins `timeout_ns` or
+  more after a state went out (`sent`) with no command since (the hardware interface's command
+  timeout: counted from when states went out, not from their stamps, so the states of a burst
+  the emulator could not send in time do not count against the controller);
 * the payload is what is mounted: the plant's truth, unknown to the controller;
 * its punctuality: how late each state went out after its due time (`sent`), counted from the
   first command of the current command tag on (the loop closed; a controller's reset changes
@@ -23,6 +24,7 @@ and its driver publishes a stamped state every period. FreeRun is that, around f
   controller's latency can be told from the emulator's (`punctuality`).
 """
 
+from collections import deque
 from typing import NamedTuple
 
 from fjr_sim.histogram import Histogram
@@ -51,29 +53,31 @@ class FreeRun:
         self.timeout_ns = timeout_ns
         self._command = tuple(hold)  # until the first command comes
         self._waiting_since = None  # when the first state after the last command went out
+        self._received_ns = None  # when the last command was received (None: not said)
         self.timed_out = False  # the torque is zero since the command timeout
         self._began = False  # the state at start was published
         self._began_commands = False  # a command came: from then on the timeout applies
         self._published = 0  # periods whose state went out
-        self._ahead = None  # the next period's Sample, integrated ahead by prepare()
+        self._pending = deque()  # (received_ns, tau) of commands not yet held, in arrival order
         self._tag = None  # the label of the commands (fjr_controller's tag)
         self._lateness = Histogram()  # sent − due of each state since the tag's first command
         self._sent_after_period = 0  # of them, sent more than a period late
 
-    def command(self, tau, tag=''):
-        """A command `tau` [N·m] tagged `tag` arrived: held from the next period on."""
+    def command(self, tau, tag='', received_ns=None):
+        """A command `tau` [N·m] tagged `tag` arrived at monotonic `received_ns` [ns].
+
+        It is held from the first period that begins at or after `received_ns` (None: from the
+        next one integrated).
+        """
         if tag != self._tag:  # another controller, or one reset: its own count
             self._tag, self._lateness, self._sent_after_period = tag, Histogram(), 0
-        self._command = tuple(tau)
+        self._pending.append((received_ns, tuple(tau)))
         self._began_commands = True
-        self._waiting_since = None
+        self._waiting_since, self._received_ns = None, received_ns
         self.timed_out = False
 
     def advance(self, now_ns):
-        """The Samples of every period due by `now_ns` (the state at start first, once).
-
-        A period `prepare` integrated already is the first of them.
-        """
+        """The Samples of every period due by `now_ns` (the state at start first, once)."""
         out = []
         if not self._began:
             self._began = True
@@ -84,19 +88,22 @@ class FreeRun:
                                   f'(at most {MAX_BURST}): this machine is too loaded to '
                                   'emulate it')
         for _ in range(max(due, 0)):
-            out.append(self._ahead or self._integrate())
-            self._ahead = None
+            out.append(self._integrate())
             self._published += 1
-        if out and self._waiting_since is None and self._began_commands:
-            self._waiting_since = now_ns  # these go out now
         return out
 
     def sent(self, sample, sent_ns):
-        """`sample` went out at `sent_ns` (monotonic): counted once a command has come."""
+        """`sample` went out at `sent_ns` (monotonic): counted once a command has come.
+
+        The command timeout runs from the first state sent after the last command was received.
+        """
         if self._began_commands:
             late = sent_ns - sample.stamp_ns
             self._lateness.add(late)
             self._sent_after_period += late > self.period_ns
+            if self._waiting_since is None and (self._received_ns is None
+                                                or sent_ns >= self._received_ns):
+                self._waiting_since = sent_ns
 
     def punctuality(self):
         """How late the states went out since the tag's first command: count, ms and a share."""
@@ -107,19 +114,16 @@ class FreeRun:
                 'sent_late_max_ms': late.largest / 1e6,
                 'sent_after_period_share': self._sent_after_period / count if count else 0.0}
 
-    def prepare(self):
-        """Integrate the next period now, under the command held now (from its start on).
-
-        Called as a state goes out, it makes the next one ready at its due time, as a driver
-        reads its sensors at the tick: a command that arrives during the period acts from the
-        next one (what ros2_control's read, update, write cycle does).
-        """
-        if self._ahead is None:
-            self._ahead = self._integrate()
+    @property
+    def next_due_ns(self):
+        """When the next state is due (monotonic) [ns]: `advance` of it integrates it ahead."""
+        return self.start_ns + (self._published + 1) * self.period_ns
 
     def _integrate(self):
         """The Sample of the plant's next period under the command held."""
         begins = self.start_ns + self.plant.steps * self.period_ns  # this period [ns]
+        while self._pending and (self._pending[0][0] is None or self._pending[0][0] <= begins):
+            self._command = self._pending.popleft()[1]  # received by the time it began
         if self._waiting_since is not None and begins - self._waiting_since >= self.timeout_ns:
             self.timed_out = True  # from this period on, not from the call (a burst's time)
         return self._sample(self.plant.step(self._torque()))

@@ -47,7 +47,6 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy.clock import Clock, ClockType
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -56,7 +55,7 @@ from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
-from fjr_ros.cdr import encode_joint_state
+from fjr_ros.cdr import encode_joint_state, encode_marker_array
 from fjr_ros.graph import UNNAMED, publisher_names
 from fjr_ros.loop import SubscriptionLoop
 from fjr_ros.main import log_discovery_range, run
@@ -76,6 +75,7 @@ from fjr_ros.tf_publisher import TfPublisher
 from fjr_sim import protocol
 from fjr_sim import robot as robots
 from fjr_sim.arm import param_layout
+from fjr_sim.arm_thread import ArmThread
 from fjr_sim.clock import sample_count
 from fjr_sim.free_run import FellBehindError, FreeRun
 from fjr_sim.markers import DESIRED_PATH, TIP, payload_markers
@@ -85,7 +85,7 @@ from fjr_sim.plant import Plant, divergence_reason
 from fjr_sim.realtime import make_realtime
 from fjr_sim.reference import desired_path, path_reference
 from fjr_sim.state import joint_state_names, state_slices
-from fjr_sim.ticker import Ticker
+from fjr_sim.timed_sender import TimedSender
 from fjr_sim.topics import (
     CLOCK_TOPIC,
     COMMAND_TOPIC,
@@ -161,7 +161,6 @@ class PlantNode(Node):
         self._tip_markers_pub = self.create_publisher(MarkerArray, TIP_MARKERS_TOPIC, RELIABLE)
         self._payload_markers_pub = self.create_publisher(MarkerArray, PAYLOAD_MARKERS_TOPIC,
                                                           LATCHED)
-        self._tip_marker = marker(TIP)
         self._tf = TfPublisher(self)  # /tf: the link poses of the true state, with each /clock
         self._loop = SubscriptionLoop(self)
         self._command_sub = self._loop.subscribe(Float64MultiArray, COMMAND_TOPIC,
@@ -172,7 +171,7 @@ class PlantNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.2, self._check_timeout, clock=steady)
         self.create_timer(TIMING_S, self._publish_punctuality, clock=steady)
-        self._ticker = None  # steps the arm in mode free
+        self._arm = None  # steps the arm in mode free (fjr_sim.arm_thread)
         self._run_id = 0
         self._running = False
         self._resets = 0  # ~/reset calls since the last start
@@ -276,9 +275,8 @@ class PlantNode(Node):
             m.pose.position.x, m.pose.position.y, m.pose.position.z = com
             payload.append(m)
         self._payload_markers_pub.publish(MarkerArray(markers=payload))
-        self._tip_marker.header.frame_id = chain.base_link
+        self._base_link = chain.base_link
         self._tf.use(sections['robot'])
-        self._tip = robots.numeric(sections['robot']).tip  # forward kinematics [m] of q [rad]
         # Exact sensing: /joint_states is the true state; a second copy would cost each step.
         self._true_pub_on = not sections['sensing'].exact
         self._applied = (0.0,) * self._plant.n
@@ -288,14 +286,21 @@ class PlantNode(Node):
             self._start_free(hold)
 
     def _start_free(self, hold):
-        """Run the arm on the wall clock from now, holding it at rest until a command comes."""
+        """Run the arm on the wall clock from now, holding it at rest until a command comes.
+
+        Its states go out from C at their due times (fjr_sim.timed_sender: SenderError, a
+        ConfigError, where it cannot run) on this node's /joint_states publisher.
+        """
+        sender = TimedSender(self._state_pub.handle.pointer)
+        if not sender.realtime:
+            self.get_logger().warning('the emulated arm: its sender thread is not real-time '
+                                      '(SCHED_FIFO not allowed): other processes can delay it')
         self._steady0, self._wall0 = time.monotonic_ns(), time.time_ns()
         self._free = FreeRun(self._plant, self._period_ns, self._steady0, hold.tolist(),
                              round(self._timeout * 1e9))
-        self._advance()  # the state at rest, at once (the caller holds the lock, or is init)
-        self._ticker = Ticker(self._period_ns, self._on_tick, self._steady0, 'plant-arm',
+        self._arm = ArmThread(sender, self._loop.lock, self._next_free_states, self._free_sent,
                               self._realtime)
-        self._ticker.start()
+        self._arm.start()  # the state at rest first, at once
 
     def _on_reset(self, request, response):
         try:
@@ -382,7 +387,7 @@ class PlantNode(Node):
                 f'[tau1 … tau{n}] N·m', throttle_duration_sec=1.0)
             return
         if self._free is not None:
-            self._free.command(tuple(data), command_tag(msg))
+            self._free.command(tuple(data), command_tag(msg), time.monotonic_ns())
             return
         if not self._running:
             return
@@ -429,48 +434,61 @@ class PlantNode(Node):
             self.get_logger().warning(f'the emulated arm: {why_not}')
         return not why_not
 
-    def _on_tick(self):
-        """Mode free, from the arm's thread: `_advance` under the lock."""
-        with self._loop.lock:
-            self._advance()
+    def _next_free_states(self):
+        """Mode free, from the arm's thread, under the lock: the states to send next.
 
-    def _advance(self):
-        """Publish every state due by now; a runaway arm stops (it trips). Under the lock."""
-        if self._free is None or not self.context.ok():  # (shutting down: Ctrl-C)
-            return
-        was_timed_out = self._free.timed_out
+        (due [ns], CDR bytes, (FreeRun, Sample)) of the next one, integrated ahead of its time,
+        or of every one due by now if the thread fell behind; none once the arm has stopped:
+        a runaway arm trips, and one the machine cannot keep up with stops as a driver that
+        loses its arm does.
+        """
+        free = self._free
+        if free is None or not self.context.ok():  # (shutting down: Ctrl-C)
+            return []
+        was_timed_out = free.timed_out
         try:
-            for sample in self._free.advance(time.monotonic_ns()):
-                self._publish_free(sample)
-        except _rclpy.RCLError:
-            if self.context.ok():
-                raise
-            return  # the context was shut down meanwhile (Ctrl-C)
+            samples = free.advance(max(time.monotonic_ns(), free.next_due_ns))
         except FellBehindError as error:
-            detail = str(error)  # it stops, as a driver that loses its arm does: no more states
+            samples, detail = [], str(error)
         else:
-            if self._free.timed_out and not was_timed_out:
+            if free.timed_out and not was_timed_out:
                 self.get_logger().warning(f'no command for {self._timeout:g} s: zero torque')
             detail = self._plant.runaway()
-            if not detail:
-                self._free.prepare()  # the next state, ready when it is due
         if detail:
-            self._stop_timer()
-            self._free = None
+            self._free = None  # these states still go out; no more after them
             self.get_logger().error(f'the arm stopped: {detail}')
+        return [(sample.stamp_ns, self._encoded(self._driver_stamp(sample), sample.measured,
+                                                self._efforts(sample.state, sample.applied)),
+                 (free, sample)) for sample in samples]
 
-    def _publish_free(self, sample):
-        """One state of the free arm on /joint_states (its clock); the tip and /tf as due."""
-        s = sample.state
-        stamp = self._wall0 + sample.stamp_ns - self._steady0
-        springs = [k * (th - q) for k, q, th in zip(self._K, s[self._q], s[self._th])]
-        effort = [*springs, *sample.applied]
-        self._state_pub.publish(self._encoded(stamp, sample.measured, effort))
-        self._free.sent(sample, time.monotonic_ns())
+    def _free_sent(self, item, sent):
+        """Mode free, under the lock: a state went out (`sent`: fjr_sim.timed_sender.Sent).
+
+        Then the true state, and the tip and /tf as due.
+        """
+        free, sample = item
+        if sent.rc:
+            if self.context.ok() and self._free is free:
+                self._free = None
+                self.get_logger().error(f'the arm stopped: publishing {STATE_TOPIC} failed '
+                                        f'(rcl return code {sent.rc})')
+            return
+        free.sent(sample, sent.sent_ns)
+        stamp = self._driver_stamp(sample)
         if self._true_pub_on:
-            self._true_pub.publish(self._encoded(stamp, s, effort))
+            self._true_pub.publish(self._encoded(stamp, sample.state,
+                                                 self._efforts(sample.state, sample.applied)))
         if (sample.stamp_ns - self._steady0) // self._period_ns % self._clock_steps == 0:
-            self._publish_tip(stamp_of(stamp), s)
+            self._publish_tip(stamp, sample.state)
+
+    def _driver_stamp(self, sample):
+        """The wall-clock stamp [ns] of a free arm's `sample` (its due time)."""
+        return self._wall0 + sample.stamp_ns - self._steady0
+
+    def _efforts(self, x, applied):
+        """The JointState efforts of state x: the spring torques, then the `applied` ones."""
+        springs = [k * (th - q) for k, q, th in zip(self._K, x[self._q], x[self._th])]
+        return [*springs, *applied]
 
     def _step(self, tau):
         """One control period under the commanded torques, the next state out, runaway check."""
@@ -504,8 +522,7 @@ class PlantNode(Node):
         """
         s = self._plant.state
         stamp = self._plant.steps * self._period_ns
-        springs = [k * (th - q) for k, q, th in zip(self._K, s[self._q], s[self._th])]
-        effort = [*springs, *self._applied]
+        effort = self._efforts(s, self._applied)
         self._state_pub.publish(  # first: the controller answers it at once
             self._encoded(stamp, self._plant.measurement(), effort))
         if self._true_pub_on:
@@ -528,15 +545,13 @@ class PlantNode(Node):
         self._clock_pub.publish(ClockMsg(clock=stamp_of(self._plant.steps * self._period_ns)))
         self._clock_published_at = self._plant.steps
 
-    def _publish_tip(self, stamp=None, x=None):
-        """The true tip's marker and /tf of state x at `stamp` (default: the last state's)."""
-        m = self._tip_marker
-        m.header.stamp = stamp or stamp_of(self._plant.steps * self._period_ns)
+    def _publish_tip(self, stamp_ns=None, x=None):
+        """The true tip's marker and /tf of state x at `stamp_ns` (default: the last state's)."""
+        stamp = self._plant.steps * self._period_ns if stamp_ns is None else stamp_ns
         q = (self._plant.state if x is None else x)[self._q]
-        p = m.pose.position
-        p.x, p.y, p.z = self._tip(q).tolist()
-        self._tip_markers_pub.publish(MarkerArray(markers=[m]))
-        self._tf.publish(m.header.stamp, q)  # /tf at the same times
+        tip = self._tf.publish(stamp, q)  # /tf at the same times
+        self._tip_markers_pub.publish(
+            encode_marker_array(stamp, self._base_link, [(TIP, tip, ())]))
 
     def _interfered(self, what):
         """End the running trial at once: another node acted on it (`what` it did)."""
@@ -569,10 +584,10 @@ class PlantNode(Node):
                                             'fjr_sim', values))
 
     def _stop_timer(self, join=False):
-        """Stop stepping the free arm (a tick waiting for the lock runs once, harmlessly)."""
-        if self._ticker is not None:
-            self._ticker.stop(join)
-            self._ticker = None
+        """Stop the free arm: no state goes out after this (its thread ends by itself)."""
+        if self._arm is not None:
+            self._arm.stop(join)
+            self._arm = None
 
 
 def command_tag(msg):

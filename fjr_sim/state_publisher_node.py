@@ -21,6 +21,7 @@ from std_msgs.msg import String
 from fjr_ros.main import log_discovery_range, run
 from fjr_ros.parameters import config_sections_from_parameters, declare_config
 from fjr_ros.qos import LATCHED
+from fjr_ros.stamps import stamp_ns
 from fjr_ros.tf_publisher import TfPublisher
 from fjr_sim import robot as robots
 from fjr_sim.topics import ROBOT_DESCRIPTION_TOPIC, STATE_TOPIC
@@ -82,7 +83,7 @@ class StatePublisherNode(Node):
                 f'ignored a message on {STATE_TOPIC}: non-finite angles {q} [rad]',
                 throttle_duration_sec=WARN_S)
             return
-        self._tf.publish(msg.header.stamp, q)
+        self._tf.publish(stamp_ns(msg.header.stamp), q)
 
 
 def main(args=None):

@@ -181,16 +181,23 @@ def test_the_emulated_arm_is_the_plant_stepped_with_the_commands_held(paper_conf
     for _ in range(3):
         reference.step((0.01, -0.01))
     assert samples[-1].state == reference.state
+
+    def out(now_ns):  # the states due by now_ns, sent at now_ns
+        samples = run.advance(now_ns)
+        for sample in samples:
+            run.sent(sample, now_ns)
+        return samples
+
     run.command((0.1, 0.2))
-    samples = run.advance(1_000 + 6 * period)  # three states out at 6 periods, unanswered
+    samples = out(1_000 + 6 * period)  # three states out at 6 periods, unanswered
     for _ in range(3):
         reference.step((0.1, 0.2))
     assert samples[-1].state == reference.state and samples[-1].applied == (0.1, 0.2)
-    run.advance(1_000 + 10 * period)  # 4 periods after they went out: still held
+    out(1_000 + 10 * period)  # 4 periods after they went out: still held
     for _ in range(4):
         reference.step((0.1, 0.2))
     assert not run.timed_out and run.plant.state == reference.state
-    run.advance(1_000 + 20 * period)  # 14 periods after: zero torque from the 5th period on
+    out(1_000 + 20 * period)  # 14 periods after: zero torque from the 5th period on
     assert run.timed_out
     reference.step((0.1, 0.2))  # the period that begins 4 periods after they went out
     for _ in range(9):
@@ -199,15 +206,19 @@ def test_the_emulated_arm_is_the_plant_stepped_with_the_commands_held(paper_conf
     with pytest.raises(FellBehindError, match='fell 1001 periods behind'):  # it would skip time
         run.advance(1_000 + (20 + MAX_BURST + 1) * period)
     assert run.plant.state == reference.state
-    # As a state goes out, the next period is integrated under the command held then: one that
-    # arrives during the period acts from the next (ros2_control's read, update, write).
+    # A period is held at the last command received by the time it began, however early (ahead
+    # of its time) or late (in a burst) it is integrated: a command received during a period
+    # acts from the next (ros2_control's read, update, write).
     ahead, reference = FreeRun(plant(), period, 0, (0.01, -0.01), 5 * period), plant()
-    ahead.advance(0)
-    ahead.prepare()
-    ahead.command((0.1, 0.2))
-    assert [s.applied for s in ahead.advance(2 * period)] == [(0.01, -0.01), (0.1, 0.2)]
-    reference.step((0.01, -0.01))
-    reference.step((0.1, 0.2))
+    ahead.advance(0)  # the state at start
+    assert ahead.next_due_ns == period
+    (first,) = ahead.advance(ahead.next_due_ns)  # period 0 → 1, ahead of its time
+    ahead.command((0.1, 0.2), '', period // 2)  # during period 0 → 1: acts from 1 → 2
+    ahead.command((0.3, 0.4), '', period + period // 2)  # during 1 → 2: acts from 2 → 3
+    samples = [first, *ahead.advance(3 * period)]  # 1 → 2 and 2 → 3, late, in one burst
+    assert [s.applied for s in samples] == [(0.01, -0.01), (0.1, 0.2), (0.3, 0.4)]
+    for tau in ((0.01, -0.01), (0.1, 0.2), (0.3, 0.4)):
+        reference.step(tau)
     assert ahead.plant.state == reference.state
 
 
