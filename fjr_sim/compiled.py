@@ -399,6 +399,9 @@ def _run_compiler(command, work_fd, work):
         libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
         if os.getppid() != parent:  # the parent died before prctl
             os._exit(1)
+        # A real-time node's compiler runs at the normal priority: at SCHED_FIFO it would hold
+        # a core from that node's loop (and every other one) for as long as it compiles.
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
         os.fchdir(work_fd)
 
     timeout = shutil.which('timeout')

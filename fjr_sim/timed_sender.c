@@ -1,12 +1,12 @@
 /* A thread that publishes serialized messages at given CLOCK_MONOTONIC times (fjr_sim.timed_sender).
 
 The emulated arm's driver side: its next state is computed ahead, in Python, and handed here with
-its due time; this thread (C, off the interpreter's lock, SCHED_FIFO where allowed) sleeps to
+its due time; this thread (C, off the interpreter's lock, SCHED_FIFO where allowed) waits until
 that time, publishes the bytes on an rcl publisher of the caller's node and records when they
 went out. A message offered after its due time goes out at once. Messages go out in the order
 offered; the caller reads back each one's send time and rcl return code with
 fjr_sender_wait_sent, in the same order. A queue of SLOTS messages: fjr_sender_offer refuses
-one more until the oldest sent one was read back.
+one more until the oldest sent one was read back. One thread offers and reads back; any may stop.
 */
 #define _GNU_SOURCE
 #include <errno.h>
@@ -43,12 +43,14 @@ static int64_t now_ns(void) {
   return (int64_t)t.tv_sec * 1000000000LL + t.tv_nsec;
 }
 
-static void sleep_until(int64_t due_ns) {
-  struct timespec t = {due_ns / 1000000000LL, due_ns % 1000000000LL};
-  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &t, NULL) == EINTR) {
-  }
+static struct timespec timespec_of(int64_t ns) {
+  struct timespec t = {ns / 1000000000LL, ns % 1000000000LL};
+  return t;
 }
 
+/* The thread: each message at its due time, waiting on the condition variable (a monotonic
+   hrtimer, as clock_nanosleep's) so that fjr_sender_stop wakes it at once. The lock is held
+   but while it waits; the check of `stopping` and the publishing are under it. */
 static void *run(void *arg) {
   fjr_sender *s = arg;
   pthread_mutex_lock(&s->lock);
@@ -58,10 +60,11 @@ static void *run(void *arg) {
       continue;
     }
     slot_t *slot = &s->slots[s->sent % SLOTS];
-    pthread_mutex_unlock(&s->lock);
-    sleep_until(slot->due_ns);
-    pthread_mutex_lock(&s->lock);
-    if (s->stopping) break;  /* (checked and published under the lock: see fjr_sender_stop) */
+    if (now_ns() < slot->due_ns) {
+      struct timespec due = timespec_of(slot->due_ns);
+      pthread_cond_timedwait(&s->changed, &s->lock, &due);
+      continue;  /* (due, stopped or another offer: look again) */
+    }
     slot->rc = rcl_publish_serialized_message(s->publisher, &slot->message, NULL);
     slot->sent_ns = now_ns();
     s->sent++;
@@ -79,7 +82,7 @@ fjr_sender *fjr_sender_new(const void *publisher, int priority) {
   if (!s) return NULL;
   s->publisher = publisher;
   pthread_mutex_init(&s->lock, NULL);
-  pthread_condattr_t monotonic;  /* fjr_sender_wait_sent's timeout is on CLOCK_MONOTONIC */
+  pthread_condattr_t monotonic;  /* its waits are until CLOCK_MONOTONIC times */
   pthread_condattr_init(&monotonic);
   pthread_condattr_setclock(&monotonic, CLOCK_MONOTONIC);
   pthread_cond_init(&s->changed, &monotonic);
@@ -129,8 +132,7 @@ int fjr_sender_offer(fjr_sender *s, int64_t due_ns, const uint8_t *data, size_t 
    send time and rcl return code; 0 if it did not go out in time, or the sender is stopped. */
 int fjr_sender_wait_sent(fjr_sender *s, int64_t timeout_ns, int64_t *due_ns, int64_t *sent_ns,
                          int *rc) {
-  int64_t until = now_ns() + timeout_ns;
-  struct timespec t = {until / 1000000000LL, until % 1000000000LL};
+  struct timespec t = timespec_of(now_ns() + timeout_ns);
   pthread_mutex_lock(&s->lock);
   int err = 0;
   while (s->read == s->sent && !s->stopping && err != ETIMEDOUT) {
@@ -157,7 +159,7 @@ void fjr_sender_stop(fjr_sender *s) {
   pthread_mutex_unlock(&s->lock);
 }
 
-/* Stop, wait for the thread to end (at most until the due time it sleeps towards) and free. */
+/* Stop, wait for the thread to end (it does at once) and free the sender. */
 void fjr_sender_free(fjr_sender *s) {
   fjr_sender_stop(s);
   pthread_join(s->thread, NULL);

@@ -118,7 +118,7 @@ class TimedSender:
                 self._lib.fjr_sender_stop(self._handle)
 
     def close(self):
-        """Stop, end the thread and free it (blocks until the due time it sleeps towards).
+        """Stop, end the thread and free it (at once).
 
         Offer and wait from the thread that closes, or before.
         """
