@@ -5,7 +5,8 @@
 that decides the binary (cache_key: the C text, compiler version, flags, CasADi version,
 machine), so a process, a Dask worker or a node loads one in milliseconds. Without a C compiler
 the Function runs in CasADi's virtual machine, which gives the same numbers, only slower
-(docs/design.md §3).
+(docs/design.md §3). `c_library(name, source, flags)` builds and caches hand-written C the same
+way and loads it with ctypes (fjr_sim.timed_sender; None without a compiler).
 
 -O1 and no -march: -march=native enables fused multiply-add, which changes results in the last
 bits; -O0 … -O3 without it agree bit for bit with each other and with the virtual machine.

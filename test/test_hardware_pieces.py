@@ -222,6 +222,28 @@ def test_the_emulated_arm_is_the_plant_stepped_with_the_commands_held(paper_conf
     assert ahead.plant.state == reference.state
 
 
+def test_the_command_timeout_runs_from_a_state_sent_after_the_command(paper_config):
+    """A state reported sent before the last command was received does not start the wait.
+
+    Reference: the timeout rule of fjr_sim.free_run written out: with a 5-period timeout and
+    the waiting started by the state sent at 3 periods (not by the one sent at 1, before the
+    command came at 2), the periods beginning at 8 periods or later are at zero torque.
+    """
+    c = paper_config
+    period = c.controller.period_ns
+    run = FreeRun(Plant(c.robot, c.motor, c.plant, 0.0, period, (0.2, 1.2, 0.2, 1.2, 0, 0, 0, 0)),
+                  period, 0, (0.0, 0.0), timeout_ns=5 * period)
+    run.command((0.1, 0.2), '', 0)
+    _, first = run.advance(period)  # the start, then period 0 → 1
+    run.command((0.3, 0.4), '', 2 * period)
+    run.sent(first, period)  # reported after the command came, but sent before it
+    (second,) = run.advance(3 * period)[-1:]
+    run.sent(second, 3 * period)
+    samples = run.advance(10 * period)
+    applied = {s.stamp_ns // period: s.applied for s in samples}
+    assert applied[8] == (0.3, 0.4) and applied[9] == (0.0, 0.0), applied
+
+
 def test_the_emulated_arm_counts_how_late_its_states_went_out(paper_config):
     """From a tag's first command on; reference: numpy's percentiles of the delays, to one bin.
 

@@ -210,9 +210,10 @@ def test_mode_free_runs_an_emulated_arm_on_the_wall_clock(ros_nodes, ros_probe, 
                             and states[-1].velocity[2] > 0.0, 10), 'no zero torque after 0.2 s'
     stopped = next(k for k in range(pushed, len(states)) if states[k].effort[2] == 0.0)
     held_ns = stamps_of(states)[stopped] - stamps_of(states)[pushed]
-    # From the state's stamp: at least the timeout and the period it was applied over; at most
-    # that and the time the state took to go out (the emulator late under load makes a burst).
-    assert 200_000_000 + period <= held_ns <= 250_000_000, held_ns
+    # Periods at the command: at least the timeout's (the wait starts at the first state sent
+    # after the command came, and no period after it begins before that state's due time); at
+    # most one more and the time the states took to go out (late under load: a burst).
+    assert 200_000_000 <= held_ns <= 250_000_000, held_ns
     held = held_ns / 1e9
     assert clock == []
 
