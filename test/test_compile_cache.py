@@ -373,3 +373,42 @@ def test_the_command_lines_refuse_an_unsafe_cache_with_exit_code_2(cache, tmp_pa
     assert done.returncode == 2, done.stderr
     assert f'error: fjr compile cache: the folder {cache} is writable' in done.stderr
     assert 'Traceback' not in done.stderr and not out.exists()
+
+
+def test_a_real_time_process_compiles_at_the_normal_priority(tmp_path):
+    """The compiler of a SCHED_FIFO process runs under SCHED_OTHER (it would hold a core).
+
+    Reference: the kernel's own policy of the compiler process, which a wrapper named by CC
+    writes down (os.sched_getscheduler) before it runs gcc; c_library of a one-line C file is
+    built from a SCHED_FIFO process, and loaded and called to show it was built.
+    """
+    try:
+        probe = subprocess.run(['chrt', '-f', '1', 'true'], capture_output=True, timeout=30)
+    except (OSError, subprocess.SubprocessError):
+        pytest.skip('chrt not available')
+    if probe.returncode != 0:
+        pytest.skip('SCHED_FIFO is not allowed here')
+    policy = tmp_path / 'policy'
+    wrapper = tmp_path / 'cc'
+    wrapper.write_text(textwrap.dedent(f"""\
+        #!{sys.executable}
+        import os, sys
+        with open({str(policy)!r}, 'a') as out:
+            out.write(f'{{os.sched_getscheduler(0)}} {{" ".join(sys.argv[1:])}}' + chr(10))
+        os.execvp('gcc', ['gcc', *sys.argv[1:]])
+    """))
+    wrapper.chmod(0o700)
+    script = textwrap.dedent("""
+        import os
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+        from fjr_sim.compiled import c_library
+        lib = c_library('fjr_test_policy', 'int fjr_test_seven(void) { return 7; }\\n', ())
+        assert lib.fjr_test_seven() == 7
+    """)
+    env = {**os.environ, 'CC': str(wrapper), compiled.CACHE_ENV: str(tmp_path / 'cache'),
+           'PYTHONPATH': str(REPO)}
+    done = subprocess.run(['chrt', '-o', '0', sys.executable, '-c', script], env=env,
+                          capture_output=True, text=True, timeout=DEADLINE_S)
+    assert done.returncode == 0, done.stderr
+    builds = [line.split()[0] for line in policy.read_text().splitlines() if '-shared' in line]
+    assert builds == [str(os.SCHED_OTHER)], policy.read_text()
