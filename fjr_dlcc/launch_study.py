@@ -35,7 +35,7 @@ from fjr_dlcc.resume import StudyFolderError, check_study_folder
 from fjr_dlcc.store import check_folder
 from fjr_sim.params import ConfigError, default_config_path, load_config, params_document
 from fjr_sim.params_yaml import dump_yaml
-from fjr_sim.realtime import REALTIME_ENV
+from fjr_sim.realtime import make_realtime
 
 DISCOVERY_RANGE = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
 PR_SET_PDEATHSIG = 1
@@ -72,16 +72,20 @@ def _die_with_parent():
     libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
+def _realtime_child():
+    """_die_with_parent, and SCHED_FIFO for the whole process where allowed (as `chrt -f`)."""
+    _die_with_parent()
+    make_realtime()  # not allowed: the child says so itself (fjr_sim.realtime)
+
+
 def start(name, ros_args, env, no_stdin=False, realtime=False):
     """Start `ros2 run fjr <name> --ros-args …` (reading this process's stdin unless told).
 
-    `realtime`: every thread of it under SCHED_FIFO once the node is started, where allowed
-    (fjr_sim.realtime.REALTIME_ENV): a control loop on the wall clock.
+    `realtime`: every thread of it under SCHED_FIFO (fjr_sim.realtime), where allowed: a
+    control loop on the wall clock.
     """
-    if realtime:
-        env = {**(os.environ if env is None else env), REALTIME_ENV: '1'}
     return subprocess.Popen([str(executable(name)), '--ros-args', *ros_args], env=env,
-                            preexec_fn=_die_with_parent,
+                            preexec_fn=_realtime_child if realtime else _die_with_parent,
                             stdin=subprocess.DEVNULL if no_stdin else None)
 
 

@@ -11,7 +11,6 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 from fjr_sim.params import ConfigError
 from fjr_sim.path import PathError
-from fjr_sim.realtime import REALTIME_ENV, make_process_realtime
 
 DISCOVERY_RANGE = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
 SPIN_POLL_S = 0.25  # longest wait of a node's executor before it looks at its context [s]
@@ -31,9 +30,6 @@ def ensure_localhost_discovery():
 def run(node_class, args=None):
     """The standard main of an fjr node: init, spin until Ctrl-C or shutdown, clean up.
 
-    With REALTIME_ENV at '1' (fjr_dlcc.launch_study's `realtime`), the process goes SCHED_FIFO
-    once the node is constructed (fjr_sim.realtime.make_process_realtime).
-
     On SIGINT and SIGTERM rclpy's own handler shuts the context down. Python's KeyboardInterrupt
     is not raised on top (it can land anywhere, e.g. in a __del__ that swallows it with a
     traceback). The executor waits at most SPIN_POLL_S at a time: rclpy's handler can shut the
@@ -49,10 +45,6 @@ def run(node_class, args=None):
     code = 0
     try:
         node = node_class()
-        if os.environ.get(REALTIME_ENV) == '1':  # started: its loop may take the priority now
-            why_not = make_process_realtime()
-            if why_not:
-                node.get_logger().warning(why_not)
         executor.add_node(node)
         while rclpy.ok():
             executor.spin_once(timeout_sec=SPIN_POLL_S)

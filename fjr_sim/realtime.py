@@ -4,14 +4,10 @@ A real arm's loop (ros2_control's, or a driver's) runs under a real-time schedul
 that ordinary processes cannot delay it; fjr's controller on a real arm and its emulated arm do
 the same, when the system allows: `make_realtime()` moves the calling thread to SCHED_FIFO at
 PRIORITY (needs CAP_SYS_NICE, e.g. root, or an rtprio limit) and shortens the interpreter's
-switch interval, so that the thread waits less for the GIL. A node that fjr_dlcc.launch_study
-starts real-time (REALTIME_ENV) moves its whole process so once it is started
-(`make_process_realtime`, from fjr_ros.main: an ordinary thread holding the GIL, preempted,
-would hold up the loop), not before: its start-up (imports, building and compiling its
-functions: a second or more of work) runs at the normal priority, where it cannot hold a core
-from another node's loop at the same priority. Where it is not allowed, it says why and the
-thread runs as before. A DutyCap keeps a real-time thread from starving the machine when it
-cannot keep up.
+switch interval, so that the thread waits less for the GIL; fjr_dlcc.launch_study starts such a
+node's whole process so (an ordinary thread holding the GIL, preempted, would hold up the
+loop). Where it is not allowed, it says why and the thread runs as before. A DutyCap keeps a
+real-time thread from starving the machine when it cannot keep up.
 """
 
 import os
@@ -19,7 +15,6 @@ import sys
 import time
 
 PRIORITY = 40  # under the kernel's own threads (50), over every ordinary process
-REALTIME_ENV = 'FJR_REALTIME'  # '1': the node's process goes real-time once it is started
 SWITCH_S = 0.0005  # the GIL is handed on at least this often [s]
 
 
@@ -30,26 +25,6 @@ def make_realtime():
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(PRIORITY))
     except (PermissionError, OSError) as error:
         return f'SCHED_FIFO not allowed ({error.strerror or error}): the loop runs at the ' \
-               'normal priority, and other processes can delay it'
-    return ''
-
-
-def make_process_realtime():
-    """SCHED_FIFO for every thread of this process under SCHED_OTHER; '' if done, else why not.
-
-    Threads already real-time keep their priority; threads started later inherit their
-    starter's policy.
-    """
-    sys.setswitchinterval(SWITCH_S)
-    try:
-        for tid in map(int, os.listdir('/proc/self/task')):
-            try:
-                if os.sched_getscheduler(tid) == os.SCHED_OTHER:
-                    os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(PRIORITY))
-            except ProcessLookupError:  # the thread ended meanwhile
-                continue
-    except (PermissionError, OSError) as error:
-        return f'SCHED_FIFO not allowed ({error.strerror or error}): the node runs at the ' \
                'normal priority, and other processes can delay it'
     return ''
 
