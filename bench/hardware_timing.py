@@ -43,7 +43,9 @@ from fjr_sim.cores_awake import CoresAwake  # noqa: E402
 
 PAPER = REPO / 'config' / 'paper.yaml'
 FIGURES = ('states', 'rate_hz', 'latency_p50_ms', 'latency_p99_ms', 'latency_max_ms',
-           'arrival_p50_ms', 'arrival_p99_ms', 'processing_p50_ms', 'processing_p99_ms',
+           'arrival_p50_ms', 'arrival_p99_ms', 'sent_p50_ms', 'sent_p99_ms', 'transport_p50_ms',
+           'transport_p99_ms', 'handoff_p50_ms', 'handoff_p99_ms', 'processing_p50_ms',
+           'processing_p99_ms',
            'unanswered_share', 'late_states', 'duplicated_states', 'arm_sent_late_p50_ms',
            'arm_sent_late_p99_ms', 'arm_sent_after_period_share', 'host_late_p50_ms',
            'host_late_p99_ms', 'host_late_p999_ms', 'host_over_0.5ms_share')

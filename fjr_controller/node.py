@@ -123,7 +123,7 @@ class ControllerNode(Node):
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._loop = SubscriptionLoop(self, self._realtime)
         self._state_sub = self._loop.subscribe(JointState, STATE_TOPIC, self._on_state, RELIABLE,
-                                               raw=True)
+                                               raw=True, with_info=True)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self._reported = {}  # status event -> monotonic time it was last published
         self._configure()
@@ -208,8 +208,11 @@ class ControllerNode(Node):
         response.message = f'{self._method}, gains {list(self._gains)}, commands tagged {self.tag}'
         return response
 
-    def _on_state(self, data):
-        """A /joint_states message as CDR bytes: fjr_ros.cdr decodes it faster than rclpy."""
+    def _on_state(self, data, info):
+        """A /joint_states message: CDR bytes and the middleware's message info (fjr_ros.loop).
+
+        fjr_ros.cdr decodes the bytes faster than rclpy.
+        """
         received = time.time_ns()
         ns, names, position, velocity, _ = decode_joint_state(data)
         try:
@@ -232,7 +235,8 @@ class ControllerNode(Node):
         self._command.data = list(answer.command)
         self._command_pub.publish(self._command)
         if self._timing is not None:
-            self._timing.answered_state(ns, received, time.time_ns())
+            self._timing.answered_state(ns, received, time.time_ns(), info['source_timestamp'],
+                                        info['received_timestamp'])
             self._clamped += answer.clamped
             self._commanded.header.stamp = stamp_of(ns)
             self._commanded.effort = list(answer.law)

@@ -47,11 +47,16 @@ class SubscriptionLoop:
         self._stopping = threading.Event()
         self._thread = None
 
-    def subscribe(self, kind, topic, callback, qos, raw=False):
-        """Subscribe `callback` to `topic`; call before start(). Returns the Subscription."""
+    def subscribe(self, kind, topic, callback, qos, raw=False, with_info=False):
+        """Subscribe `callback` to `topic`; call before start(). Returns the Subscription.
+
+        `with_info`: `callback(message, info)`, info the middleware's message info (a dict:
+        `source_timestamp`, when the publisher wrote it, and `received_timestamp`, when this
+        process's middleware had it, both [ns] on the system clock).
+        """
         subscription = self._node.create_subscription(
             kind, topic, callback, qos, callback_group=self._group, raw=raw)
-        self._entries.append((subscription, callback))
+        self._entries.append((subscription, callback, with_info))
         return subscription
 
     def start(self):
@@ -71,8 +76,8 @@ class SubscriptionLoop:
         if self._on_start is not None and self._on_start():
             self._cap = DutyCap()
         context = self._node.context
-        entries = [(s.handle, s.handle.pointer, s.msg_type, s.raw, s.topic_name, callback)
-                   for s, callback in self._entries]
+        entries = [(s.handle, s.handle.pointer, s.msg_type, s.raw, s.topic_name, callback, info)
+                   for s, callback, info in self._entries]
         wait_set = _rclpy.WaitSet(len(entries), 0, 0, 0, 0, 0, context.handle)
         while not self._stopping.is_set() and context.ok():
             try:
@@ -85,7 +90,7 @@ class SubscriptionLoop:
                     raise
                 return
             ready = wait_set.get_ready_entities('subscription')
-            for handle, pointer, msg_type, raw, topic, callback in entries:
+            for handle, pointer, msg_type, raw, topic, callback, with_info in entries:
                 if pointer not in ready:
                     continue
                 taken = handle.take_message(msg_type, raw)
@@ -94,7 +99,7 @@ class SubscriptionLoop:
                 began = time.monotonic_ns()
                 with self.lock:
                     try:
-                        callback(taken[0])
+                        callback(*taken) if with_info else callback(taken[0])
                     except Exception:  # keep serving the other messages; say why
                         if not context.ok():
                             return  # it failed because the context was shut down (a signal)

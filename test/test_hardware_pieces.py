@@ -26,7 +26,7 @@ from fjr_dlcc.guided_search import GuidedSearch
 from fjr_dlcc.hardware_run import timing_fault
 from fjr_dlcc.search import search
 from fjr_sim.free_run import MAX_BURST, FellBehindError, FreeRun
-from fjr_sim.histogram import BIN_NS
+from fjr_sim.histogram import BIN_NS, BLOCK, LONGEST_NS, Histogram
 from fjr_sim.params import ConfigError, load_config
 from fjr_sim.plant import Plant
 from fjr_sim.realtime import DutyCap
@@ -293,6 +293,40 @@ def test_timing_percentiles_and_counts():
     assert s['arrival_p50_ms'] == s['arrival_p99_ms'] == 10 / 1e6  # every state 10 ns after
     assert s['late_states'] == 49 and s['duplicated_states'] == 1
     assert s['unanswered_within_period'] == int((latencies > period).sum()) + 1
+    assert s['transport_p99_ms'] == 0 and timing.transport.count == 0  # no middleware times
+
+
+def test_timing_splits_the_arrival_at_the_middlewares_timestamps():
+    """Reference: the differences of the given times, each in its own figure, to one bin."""
+    timing = Timing(1_000_000)
+    for k in range(100):
+        stamp = k * 1_000_000
+        timing.state(stamp)
+        timing.answered_state(stamp, stamp + 70_000, stamp + 200_000, stamp + 10_000,
+                              stamp + 40_000)
+    s = timing.summary()
+    for name, ns in (('sent', 10_000), ('transport', 30_000), ('handoff', 30_000),
+                     ('arrival', 70_000), ('processing', 130_000)):
+        assert s[f'{name}_p50_ms'] == s[f'{name}_p99_ms'] == ns / 1e6, name
+
+
+def test_histogram_percentiles_across_blocks():
+    """Reference: numpy's inverted-CDF percentile of the same values, its bin's upper edge.
+
+    Values from 0 to past LONGEST_NS, so that they fall in many of the blocks a percentile
+    sums first, in the last bin, and on block edges.
+    """
+    rng = np.random.default_rng(11)
+    values = np.concatenate([rng.gamma(2.0, 3e5, 4000), rng.uniform(0, 1.2 * LONGEST_NS, 300),
+                             np.arange(1, 40) * BLOCK * BIN_NS]).astype(np.int64)
+    histogram = Histogram()
+    for value in values:
+        histogram.add(value)
+    clipped = np.minimum(values, LONGEST_NS)
+    for q in (0.5, 1, 25, 50, 90, 99, 99.9, 100):
+        at = np.percentile(clipped, q, method='inverted_cdf')
+        expected = min((int(at) // BIN_NS + 1) * BIN_NS, values.max())
+        assert histogram.percentile(q) == expected, q
 
 
 def feasible_below(limit):
