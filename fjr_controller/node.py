@@ -59,7 +59,7 @@ from fjr_ros.parameters import (
     parameter_value,
     refusing_invalid,
 )
-from fjr_ros.qos import RELIABLE
+from fjr_ros.qos import RELIABLE, STREAM
 from fjr_ros.stamps import stamp_of
 from fjr_ros.status import ERROR, OK, status_array
 from fjr_sim import protocol
@@ -113,9 +113,9 @@ class ControllerNode(Node):
         self._generation = -1  # resets so far (the first configuration is generation 0)
         self._command = Float64MultiArray(layout=MultiArrayLayout(
             dim=[MultiArrayDimension(label='', size=0, stride=0)]))
-        self._command_pub = self.create_publisher(Float64MultiArray, COMMAND_TOPIC, RELIABLE)
+        self._command_pub = self.create_publisher(Float64MultiArray, COMMAND_TOPIC, STREAM)
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, RELIABLE)
-        self._commanded_pub = self.create_publisher(JointState, COMMANDED_TOPIC, RELIABLE)
+        self._commanded_pub = self.create_publisher(JointState, COMMANDED_TOPIC, STREAM)
         self._commanded = JointState()
         self._timing = None  # the run's Timing on a real arm
         self._clamped = 0
