@@ -15,7 +15,10 @@ measured rotor speed; the law's own torque goes out on /fjr/controller/commanded
 the law's torque);
 every state's latency (stamp → command out) and the gaps between states are measured
 (fjr_controller.timing) and published every TIMING_S, and for the run a reset ends, as a
-`timing` status.
+`timing` status. While states come, the loop's thread publishes it right after a command went
+out, in the rest of that period: from the executor's thread it would hold up the states
+behind the loop's lock and the interpreter's (0.6–1.6 ms here); a timer publishes it when no
+state comes.
 
 Every command is tagged with this instance of the controller and its reset: `layout.dim` holds
 one dimension labelled `<fully qualified node name>#<random instance token>.<generation>` (size
@@ -118,6 +121,7 @@ class ControllerNode(Node):
         self._commanded_pub = self.create_publisher(JointState, COMMANDED_TOPIC, STREAM)
         self._commanded = JointState()
         self._timing = None  # the run's Timing on a real arm
+        self._timing_due = 0  # when the next timing status is due [ns, monotonic]
         self._clamped = 0
         self.create_timer(TIMING_S, self._on_timing_timer,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -241,15 +245,20 @@ class ControllerNode(Node):
             self._commanded.header.stamp = stamp_of(ns)
             self._commanded.effort = list(answer.law)
             self._commanded_pub.publish(self._commanded)
+            if time.monotonic_ns() >= self._timing_due:
+                self._publish_timing()
 
     def _on_timing_timer(self):
+        """The timing status when no state came to publish it (_on_state)."""
         with self._loop.lock:
-            self._publish_timing()
+            if time.monotonic_ns() >= self._timing_due:
+                self._publish_timing()
 
     def _publish_timing(self, final=False):
         """The run's timing as a `timing` status (on a real arm: `hardware`); under the lock."""
         if self._timing is None:
             return
+        self._timing_due = time.monotonic_ns() + round(TIMING_S * 1e9)
         figures = {**self._timing.summary(), 'clamped_commands': self._clamped}
         self._publish_status(OK, 'timing', {'event': protocol.TIMING, 'tag': self.tag,
                                             'final': final, **figures})
