@@ -170,8 +170,8 @@ class PlantNode(Node):
         self.create_service(Trigger, '~/stop', self._on_stop)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.2, self._check_timeout, clock=steady)
-        self.create_timer(TIMING_S, self._publish_punctuality, clock=steady)
         self._arm = None  # steps the arm in mode free (fjr_sim.arm_thread)
+        self._punctuality_due = 0  # when the next timing status is due [ns, monotonic]
         self._run_id = 0
         self._running = False
         self._resets = 0  # ~/reset calls since the last start
@@ -464,7 +464,9 @@ class PlantNode(Node):
     def _free_sent(self, item, sent):
         """Mode free, under the lock: a state went out (`sent`: fjr_sim.timed_sender.Sent).
 
-        Then the true state, and the tip and /tf as due.
+        Then the true state, and the tip, /tf and the timing status as due: in the rest of
+        the period, not from the executor's thread, where they would hold up the next state
+        behind the lock (a timing status from a timer sent it up to 0.9 ms late).
         """
         free, sample = item
         if sent.rc:
@@ -480,6 +482,8 @@ class PlantNode(Node):
                                                  self._efforts(sample.state, sample.applied)))
         if (sample.stamp_ns - self._steady0) // self._period_ns % self._clock_steps == 0:
             self._publish_tip(stamp, sample.state)
+        if time.monotonic_ns() >= self._punctuality_due:
+            self._publish_punctuality(free)
 
     def _driver_stamp(self, sample):
         """The wall-clock stamp [ns] of a free arm's `sample` (its due time)."""
@@ -508,12 +512,10 @@ class PlantNode(Node):
                 self._finish(f'no valid command answered step {self._plant.steps} within '
                              f'{self._timeout:g} s', ERROR, protocol.TIMEOUT)
 
-    def _publish_punctuality(self):
+    def _publish_punctuality(self, free):
         """Mode free: how late the arm's states went out (FreeRun.punctuality), every TIMING_S."""
-        with self._loop.lock:
-            if self._free is not None:
-                self._publish_status(OK, 'timing', {'event': protocol.TIMING,
-                                                    **self._free.punctuality()})
+        self._punctuality_due = time.monotonic_ns() + round(TIMING_S * 1e9)
+        self._publish_status(OK, 'timing', {'event': protocol.TIMING, **free.punctuality()})
 
     def _publish_state(self):
         """The measured state on /joint_states, the true one (unless the same), /clock if due.
