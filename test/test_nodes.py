@@ -230,6 +230,31 @@ def test_mode_free_runs_an_emulated_arm_on_the_wall_clock(ros_nodes, ros_probe, 
            f'its states went out p50 {p50:.3f} ms, p99 {p99:.3f} ms late')
 
 
+def test_a_controller_on_a_real_arm_reports_its_timing_when_no_state_comes(ros_nodes,
+                                                                            ros_probe):
+    """Hardware mode, no arm: a `timing` status every second all the same, of no states.
+
+    While states come the loop's thread publishes it after a command (test_hardware's runs);
+    with none, the node's timer does. Reference: the node's contract, one status per TIMING_S
+    (1 s, by the statuses' wall-clock stamps: at least 0.9 s apart), the figures of a run
+    that saw nothing.
+    """
+    ros_nodes.start('controller', 'hardware:=true', 'use_sim_time:=false')
+    _, diagnostics = ros_probe.collect('/diagnostics', DiagnosticArray)
+
+    def timings():
+        return [(stamp_ns(array.header.stamp), {kv.key: kv.value for kv in status.values})
+                for array in diagnostics for status in array.status
+                if status.name == 'fjr/controller'
+                and any(kv.key == 'event' and kv.value == 'timing' for kv in status.values)]
+
+    assert ros_probe.spin_until(lambda: len(timings()) >= 3, 30), timings()
+    (first, a), (second, b), (third, _) = timings()[:3]
+    assert a['states'] == b['states'] == '0' and a['final'] == b['final'] == 'false'
+    assert a['unanswered_share'] == '0.0' and a['tag'] == b['tag']
+    assert second - first >= 900_000_000 and third - second >= 900_000_000, (first, second)
+
+
 def stamps_of(messages):
     """Integer-nanosecond stamps of messages with a header."""
     return [stamp_ns(m.header.stamp) for m in messages]
