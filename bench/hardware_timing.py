@@ -9,7 +9,8 @@ wall clock, publishing /joint_states stamped by its clock) and fjr's controller 
 mode holding it (what it does before and after a run on a real arm: the same law, every
 state), for --seconds, and reads the controller's own timing status (fjr_controller.timing, on
 /diagnostics): states per second, the latency from a state's stamp to its command leaving
-(p50, p99, max), the part of it spent in the controller (received → sent), the states not
+(p50, p99, max), the part of it spent in the controller (received → sent), the arrival split at
+the middleware's timestamps (sent, transport, handoff: fjr_controller.timing), the states not
 answered within their period, late and duplicated states. Beside them, what the controller is
 not answerable for: how late the emulated arm sent its states after their stamps (its own
 `timing` status: `arm_*`, counted from the controller's first command), and, just before each
