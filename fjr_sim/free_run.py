@@ -16,7 +16,10 @@ and its driver publishes a stamped state every period. FreeRun is that, around f
   started (its brakes, in effect); zero torque over every period that begins `timeout_ns` or
   more after a state went out (`sent`) with no command since (the hardware interface's command
   timeout: counted from when states went out, not from their stamps, so the states of a burst
-  the emulator could not send in time do not count against the controller);
+  the emulator could not send in time do not count against the controller), until a command
+  is held again: once timed out, the periods of a burst that began before a new command came
+  stay at zero (a timeout the burst itself would reach before the command came is not seen:
+  a command's receipt restarts the wait);
 * the payload is what is mounted: the plant's truth, unknown to the controller;
 * its punctuality: how late each state went out after its due time (`sent`), counted from the
   first command of the current command tag on (the loop closed; a controller's reset changes
@@ -74,7 +77,6 @@ class FreeRun:
         self._pending.append((received_ns, tuple(tau)))
         self._began_commands = True
         self._waiting_since, self._received_ns = None, received_ns
-        self.timed_out = False
 
     def advance(self, now_ns):
         """The Samples of every period due by `now_ns` (the state at start first, once)."""
@@ -124,6 +126,7 @@ class FreeRun:
         begins = self.start_ns + self.plant.steps * self.period_ns  # this period [ns]
         while self._pending and (self._pending[0][0] is None or self._pending[0][0] <= begins):
             self._command = self._pending.popleft()[1]  # received by the time it began
+            self.timed_out = False  # a command holds again from here, not from its receipt
         if self._waiting_since is not None and begins - self._waiting_since >= self.timeout_ns:
             self.timed_out = True  # from this period on, not from the call (a burst's time)
         return self._sample(self.plant.step(self._torque()))

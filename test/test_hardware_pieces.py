@@ -244,6 +244,32 @@ def test_the_command_timeout_runs_from_a_state_sent_after_the_command(paper_conf
     assert applied[8] == (0.3, 0.4) and applied[9] == (0.0, 0.0), applied
 
 
+def test_after_a_timeout_a_new_command_holds_from_the_period_after_it_came(paper_config):
+    """Zero torque stays over the periods of a burst that began before the command came.
+
+    Reference: the timeout rule of fjr_sim.free_run written out: a 5-period timeout started by
+    the state sent at 1 period, so the period beginning at 6 is at zero torque; a command
+    received at 8.5 periods, the periods from 7 integrated late in one burst: 7 and 8 still at
+    zero, 9 and 10 with the command.
+    """
+    c = paper_config
+    period = c.controller.period_ns
+    run = FreeRun(Plant(c.robot, c.motor, c.plant, 0.0, period, (0.2, 1.2, 0.2, 1.2, 0, 0, 0, 0)),
+                  period, 0, (0.0, 0.0), timeout_ns=5 * period)
+    run.command((0.1, 0.2), '', 0)
+    samples = run.advance(period)  # the start, then period 0 → 1
+    run.sent(samples[-1], period)
+    samples += run.advance(7 * period)  # to 7: the period beginning at 6 timed out
+    assert run.timed_out
+    run.command((0.3, 0.4), '', 8 * period + period // 2)
+    assert run.timed_out  # not held yet: no period began since it came
+    samples += run.advance(11 * period)  # periods 7 … 10, late, in one burst
+    applied = {s.stamp_ns // period - 1: s.applied for s in samples[1:]}  # by period start
+    assert [applied[k] for k in range(5, 11)] == [(0.1, 0.2), *[(0.0, 0.0)] * 3,
+                                                 (0.3, 0.4), (0.3, 0.4)], applied
+    assert not run.timed_out
+
+
 def test_the_emulated_arm_counts_how_late_its_states_went_out(paper_config):
     """From a tag's first command on; reference: numpy's percentiles of the delays, to one bin.
 
