@@ -249,6 +249,8 @@ def test_the_controller_refuses_repeated_names_and_keeps_eight_orders(ros_domain
         velocity = [values.get(n, (0.5, 0.0))[1] for n in names]
         return encode_joint_state(0, names, position, velocity, ())  # as the node takes it
 
+    info = {'source_timestamp': 0, 'received_timestamp': 0}  # the middleware's (fjr_ros.loop)
+
     rclpy.init(domain_id=ros_domain_id)
     try:
         node = ControllerNode()
@@ -257,11 +259,11 @@ def test_the_controller_refuses_repeated_names_and_keeps_eight_orders(ros_domain
         try:
             with node._loop.lock:
                 node._on_state(state(('joint1', 'joint2', 'joint1', 'joint1_rotor',
-                                      'joint2_rotor')))
+                                      'joint2_rotor')), info)
                 assert sent == []
                 for i in range(20_000):
                     node._on_state(state(('joint2_rotor', f'sensor{i}', 'joint1', 'joint2',
-                                          'joint1_rotor')))
+                                          'joint1_rotor')), info)
                 assert len(node._indices) == ORDERS_KEPT
         finally:
             node.destroy_node()
