@@ -116,9 +116,13 @@ class ControllerNode(Node):
         self._generation = -1  # resets so far (the first configuration is generation 0)
         self._command = Float64MultiArray(layout=MultiArrayLayout(
             dim=[MultiArrayDimension(label='', size=0, stride=0)]))
-        self._command_pub = self.create_publisher(Float64MultiArray, COMMAND_TOPIC, STREAM)
+        # On a real arm, a short history (fjr_ros.qos.STREAM: a deep one stalls the incoming
+        # states); chosen at start, as the arm's launch sets `hardware`.
+        self._command_pub = self.create_publisher(
+            Float64MultiArray, COMMAND_TOPIC,
+            STREAM if self.get_parameter('hardware').value else RELIABLE)
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, RELIABLE)
-        self._commanded_pub = self.create_publisher(JointState, COMMANDED_TOPIC, STREAM)
+        self._commanded_pub = self.create_publisher(JointState, COMMANDED_TOPIC, RELIABLE)
         self._commanded = JointState()
         self._timing = None  # the run's Timing on a real arm
         self._timing_due = 0  # when the next timing status is due [ns, monotonic]

@@ -68,7 +68,7 @@ from fjr_ros.parameters import (
     parameter_value,
     refusing_invalid,
 )
-from fjr_ros.qos import LATCHED, RELIABLE, STREAM
+from fjr_ros.qos import LATCHED, RELIABLE
 from fjr_ros.stamps import stamp_of
 from fjr_ros.status import ERROR, OK, WARN, status_array
 from fjr_ros.tf_publisher import TfPublisher
@@ -151,8 +151,8 @@ class PlantNode(Node):
         accept_integers_for_doubles(self)
         self._validate = refusing_invalid(self._settings)
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self._state_pub = self.create_publisher(JointState, STATE_TOPIC, STREAM)
-        self._true_pub = self.create_publisher(JointState, TRUE_STATE_TOPIC, STREAM)
+        self._state_pub = self.create_publisher(JointState, STATE_TOPIC, RELIABLE)
+        self._true_pub = self.create_publisher(JointState, TRUE_STATE_TOPIC, RELIABLE)
         self._clock_pub = self.create_publisher(ClockMsg, CLOCK_TOPIC, RELIABLE)
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, RELIABLE)
         self._description_pub = self.create_publisher(String, ROBOT_DESCRIPTION_TOPIC, LATCHED)
