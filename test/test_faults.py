@@ -386,6 +386,25 @@ FOREIGN_ACTIONS = {
 }
 
 
+MISSED = (True, 'no trial was running')  # the plant's ~/stop between two trials: nothing to stop
+
+
+def act_mid_trial(study, intruder, act):
+    """Act once run 2 started; again at the next run's start while the act missed its trial.
+
+    A ~/stop that came once the trial had ended (a trial is about 0.7 s) stopped nothing, and
+    the study rightly goes on: that run's action did not land mid-trial. Returns when the
+    action that counts was taken (monotonic [s]).
+    """
+    run = 2
+    while True:
+        study.wait_for(f'run {run} started')
+        start = time.monotonic()
+        if act(intruder) != MISSED:
+            return start
+        run += 1
+
+
 @pytest.mark.parametrize('case', FOREIGN_ACTIONS)
 def test_a_foreign_node_acting_on_a_trial_ends_it_as_interfered(study, fault_domain, case,
                                                                 monkeypatch, pytestconfig):
@@ -404,9 +423,7 @@ def test_a_foreign_node_acting_on_a_trial_ends_it_as_interfered(study, fault_dom
         study.launch()
         prepared(intruder, SetParameters if service.endswith('parameters') else Trigger,
                  service)
-        study.wait_for('run 2 started')
-        start = time.monotonic()
-        act(intruder)
+        start = act_mid_trial(study, intruder, act)
         code, seconds = study.finish(start)
     note(pytestconfig, f'another node: {case}, mid-trial', code, seconds)
     output = study.output()
