@@ -57,7 +57,12 @@ def test_one_idle_spinner_per_core_while_held_none_after():
 
 
 def test_the_spinners_end_with_their_owner_killed():
-    """SIGKILL leaves no __exit__ to run: the spinners still end (PR_SET_PDEATHSIG), within 5 s."""
+    """SIGKILL leaves no __exit__ to run: the spinners still end (PR_SET_PDEATHSIG), within 30 s.
+
+    A killed process ends only once it is scheduled, and a SCHED_IDLE one runs only when nothing
+    else wants its core: with both cores busy (the suite beside two busy loops) it took more
+    than 5 s once.
+    """
     owner = subprocess.Popen(
         [sys.executable, '-c', 'import sys, time\nfrom fjr_sim.cores_awake import CoresAwake\n'
          'with CoresAwake() as a:\n    print(*a.pids, flush=True)\n    time.sleep(60)'],
@@ -68,7 +73,7 @@ def test_the_spinners_end_with_their_owner_killed():
     finally:
         owner.send_signal(signal.SIGKILL)
         owner.wait()
-    assert gone_within(pids, 5.0)
+    assert gone_within(pids, 30.0)
 
 
 def _latency_in_force():
