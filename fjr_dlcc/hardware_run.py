@@ -7,7 +7,9 @@ the state each answers) and the controller's timing. Only the path part of the p
 answered after the plan began; path time t = τ − Ta): each answered state of the path, its tip
 (the forward kinematics of the measured link angles) against the desired tip at its own time,
 its law torque against the band at its measured rotor speed (fjr_controller.trial
-.evaluate_stamped). States the controller did not answer are counted in the timing, not judged.
+.evaluate_stamped). States the controller did not answer are counted in the timing, not judged;
+a state it answered that the capture lacks makes the run a fault (capture_fault), never a
+verdict of fewer samples.
 """
 
 import json
@@ -88,6 +90,32 @@ def path_samples(setup, plan, t0_ns, captured, joints, rotors):
     times = np.clip((stamps[keep] - start_ns) / 1e9, 0.0, plan.T)
     torques = np.array([law[s] for s in stamps[keep].tolist()], dtype=float)
     return stamps[keep], times, states[keep], torques.reshape(len(times), len(joints))
+
+
+def stamps_of(raw_messages):
+    """The header stamps [ns] of serialized JointStates (states or law torques), in order."""
+    return [decode_joint_state(raw)[0] for raw in raw_messages]
+
+
+def capture_fault(timing, law_stamps, state_stamps):
+    """Why a run's capture is not whole, or '' (`timing`: the controller's figures of the run).
+
+    The controller counts the law torques it published for the plan (`answered`, in the
+    `final` timing its next reset sends). Each must be in the capture, and so must the state
+    each answers: a missing one would leave a sample of the path unjudged, and the verdict
+    could pass a payload that failed there.
+    """
+    if not timing.get('final'):
+        return ("the controller's final timing of the run did not come: nothing shows that "
+                'the capture holds every state it answered')
+    answered = timing['answered']
+    unmatched = len(set(law_stamps) - set(state_stamps))
+    if len(law_stamps) != answered or unmatched:
+        return (f'the capture is not whole: {len(law_stamps)} law torques of the '
+                f'{answered} the controller published, {unmatched} of them without their '
+                'state; a verdict would judge part of the run (a supervisor too loaded to '
+                'take every message: free the machine)')
+    return ''
 
 
 def run_verdict(setup, plan, t0_ns, captured, joints, rotors, r_p):

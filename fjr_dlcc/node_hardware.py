@@ -16,7 +16,8 @@ A real arm behind ros2_control gives /joint_states and takes the command topic, 
    (fjr_dlcc.hardware_run), records the run as a rosbag2 folder, and writes summary.json;
 6. a run whose control loop did not keep up (the controller's timing: more than
    `timing_unanswered_max` of its states unanswered within their period, or a latency p99 over
-   `timing_p99_max_periods` periods) is a fault, not a verdict (exit 1).
+   `timing_p99_max_periods` periods) is a fault, not a verdict (exit 1), and so is one whose
+   capture lacks a law torque the controller counted or a state one answers (capture_fault).
 
 With `search:=true` it is the guided DLCC (fjr_dlcc.guided_search): it prints "mount X kg, then
 press Enter (or type the mass you mounted)", reads stdin, runs, and ends with the experimental
@@ -54,9 +55,11 @@ from fjr_dlcc.guided_search import GuidedSearch
 from fjr_dlcc.hardware_run import (
     COMMANDED_TOPIC,
     Captured,
+    capture_fault,
     measured_states,
     run_custom,
     run_verdict,
+    stamps_of,
     timing_fault,
     verdict_fields,
     write_run,
@@ -95,6 +98,7 @@ STATUS_S = 10.0  # wait for the controller's status after a reset [s]
 SETTLE_S = 0.5  # the arm after the stop, still recorded, before the hold [s]
 REST_S = 0.2  # the arm counts as at rest when it stays so this long [s]
 NAMED_S = 5.0  # wait for the graph to name a publisher's node [s]
+CAPTURE_S = 2.0  # wait for the run's last messages to be captured [s]
 
 
 class InputError(ValueError):
@@ -332,6 +336,7 @@ class HardwareSupervisor(Node):
             self._plan_tag = status['tag']
             self._watch(config, plan, captured, joints, rotors)
             self.follow(config, payload, 'hold')
+            self._await_capture(captured)
         except Interrupted as stop:
             self._interruption.hold()  # from now on a signal is only noted: hold the arm
             aborted = f'interrupted by {stop}'
@@ -355,6 +360,28 @@ class HardwareSupervisor(Node):
     def _stop_capture(self):
         with self._lock:
             self._capture = None
+
+    def _await_capture(self, captured):
+        """Until the capture holds the plan's law torques and the newest one's state, or CAPTURE_S.
+
+        As many law torques as the controller counted; capture_fault judges what then lacks.
+        When the hold's reset status has come, the final timing of the plan has (one
+        publisher, in order); law torques and states come on readers of their own, and the
+        last of them may still be on their way.
+        """
+        timing = self._timing()
+        if not timing.get('final'):
+            return
+        deadline = time.monotonic() + CAPTURE_S
+        while time.monotonic() < deadline:
+            with self._lock:
+                law = [raw for _, raw in captured.commanded if _tag(raw) == self._plan_tag]
+                newest = captured.states[-1][1] if captured.states else None
+            if (law and newest and len(law) >= timing['answered']
+                    and stamps_of([law[-1]])[0] <= stamps_of([newest])[0]):
+                return
+            self._check_signals()
+            time.sleep(WATCH_S)
 
     def _first_answer(self, captured):
         """The stamp [ns] of the first state the controller answered in the plan, or None."""
@@ -434,7 +461,9 @@ class HardwareSupervisor(Node):
         if not aborted:
             aborted = timing_fault(summary['timing'], setup.period_ns,
                                    self.value('timing_unanswered_max'),
-                                   self.value('timing_p99_max_periods'))
+                                   self.value('timing_p99_max_periods')) or capture_fault(
+                summary['timing'], stamps_of(raw for _, raw in captured.commanded),
+                stamps_of(raw for _, raw in captured.states))
             if aborted:
                 self.get_logger().error(f'run {index} is not a verdict: {aborted}')
                 summary['aborted'], summary['passed'] = aborted, False

@@ -211,8 +211,12 @@ def test_a_run_on_the_emulated_arm_is_carried_out_and_judged(ros_workspace, hard
     error, utilization = independent_verdict(summary, summary['recording'], config)
     assert error == pytest.approx(verdict['max_tip_error_m'], abs=1e-12)
     assert utilization == pytest.approx(verdict['max_utilization'], rel=1e-12)
-    topics = recorded(summary['recording'], ['/tf', '/robot_description'])
+    topics = recorded(summary['recording'], ['/tf', '/robot_description',
+                                             '/fjr/controller/commanded'])
     assert topics['/tf'] and topics['/robot_description']
+    # the capture is whole (capture_fault): every law torque the controller counted is recorded
+    assert timing['final'] is True
+    assert len(topics['/fjr/controller/commanded']) == timing['answered']
     pytestconfig.pluginmanager.get_plugin('terminalreporter').write_line(
         f'\nemulated arm, {payload} kg, {cpu_hogs} CPU hogs: passed {summary["passed"]}, max '
         f'utilization {verdict["max_utilization"]:.3f}, tip error '

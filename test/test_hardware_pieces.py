@@ -23,7 +23,7 @@ from fjr_controller.plan import ORDER, Plan, Segment, Stop, utilization
 from fjr_controller.timing import Timing
 from fjr_controller.trial import evaluate_samples, evaluate_stamped, setup_trial, simulate_fast
 from fjr_dlcc.guided_search import GuidedSearch
-from fjr_dlcc.hardware_run import timing_fault
+from fjr_dlcc.hardware_run import capture_fault, timing_fault
 from fjr_dlcc.search import search
 from fjr_sim.free_run import MAX_BURST, FellBehindError, FreeRun
 from fjr_sim.histogram import BIN_NS, BLOCK, LONGEST_NS, Histogram
@@ -434,3 +434,17 @@ def test_a_run_whose_loop_did_not_keep_up_is_no_verdict():
     assert 'latency p99 39.4 ms' in timing_fault({**kept_up, 'latency_p99_ms': 39.4}, period,
                                                  0.1, 3.0)
     assert 'no timing' in timing_fault({}, period, 0.1, 3.0)
+
+
+def test_a_run_whose_capture_misses_a_sample_is_no_verdict():
+    """capture_fault: every law torque the controller counted, and the state of each, or a reason.
+
+    Reference: the counts written out (four states, the controller answered three).
+    """
+    final = {'final': True, 'answered': 3}
+    states, law = [1, 2, 3, 4], [2, 3, 4]
+    assert capture_fault(final, law, states) == ''
+    assert '2 law torques of the 3' in capture_fault(final, law[1:], states)
+    assert '1 of them without their state' in capture_fault(final, law, [1, 2, 4])
+    assert 'final timing' in capture_fault({**final, 'final': False}, law, states)
+    assert 'final timing' in capture_fault({}, law, states)
