@@ -6,7 +6,9 @@ reset, in the time of that state's stamps:
 * `path`: the configured path from t = 0, then its final pose at rest (the simulated trials);
 * `hold`: rest at `hold_pose`, or, if none is given, where the arm comes to rest from the
   first state (fjr_controller.plan.Stop: the hold mode of a real arm, before a run, after it,
-  and when one is aborted);
+  and when one is aborted); on a real arm, from `hold_from` if given: a state (stamp, x) the
+  controller had before the reset, so that the Stop (about 1 ms of Python, 10 ms the first
+  time in a process) is built outside the loop, not at the first state of the hold;
 * `plan`: the approach from rest at `plan_start`, the path, the stop, then hold
   (fjr_controller.plan: a run on a real arm).
 
@@ -56,7 +58,7 @@ class Follower:
     """The law of `setup` (fjr_controller.trial.TrialSetup) following reference `kind`."""
 
     def __init__(self, setup, kind, hold_pose=(), plan_start=(), plan_durations=(),
-                 hardware=False):
+                 hardware=False, hold_from=None):
         n = setup.chain.n
         if kind not in REFERENCES:
             raise ConfigError(f'reference = {kind!r} is not one of '
@@ -80,11 +82,14 @@ class Follower:
             self.law.reference = Hold(hold_pose)
         self._hold_at_first = kind == 'hold' and not hold_pose
         self._config, self._payload = setup.config, setup.model_payload
+        self.t0 = None  # stamp of the first state [ns]
+        if self._hold_at_first and hardware and hold_from is not None:
+            self.t0, x = hold_from
+            self.law.reference = Stop(self._config, self._payload, x)
+            self._hold_at_first = False
         self.predictor = Predictor(setup)
         self._ahead_s = self.predictor.steps * setup.period_ns / 1e9 if hardware else 0.0
         self._motor, self._dth = setup.motor, state_slices(n)[3]
-        self._q = state_slices(n)[0]
-        self.t0 = None  # stamp of the first state [ns]
 
     def answer(self, stamp_ns, x):
         """The Answer to state x stamped `stamp_ns`; LawRefusedError if the law gives none."""

@@ -7,7 +7,8 @@ differently; the URDF's actuated joints and their rotors, `<joint>_rotor` unless
 (std_msgs/Float64MultiArray, as ros2_control's forward_command_controller takes it) from the law
 of `controller.method`. What the law follows (parameter `reference`: the path, a hold, or a
 real arm's plan of approach, path and stop) is timed by the states' stamps from the first
-state after `~/reset` (fjr_controller.follower). Parameter changes take effect at `~/reset`.
+state after `~/reset` (a hold on a real arm: from the newest state before it, if recent;
+fjr_controller.follower). Parameter changes take effect at `~/reset`.
 
 On a real arm (`hardware:=true`, wall clock): each command is clamped to the motor band at the
 measured rotor speed; the law's own torque goes out on /fjr/controller/commanded
@@ -74,6 +75,7 @@ from fjr_sim.topics import COMMAND_TOPIC, DIAGNOSTICS_TOPIC, STATE_TOPIC
 
 REPORT_S = 1.0  # least wall time between two statuses of one kind after the first [s]
 TIMING_S = 1.0  # how often a real arm's timing is published [s]
+RECENT_PERIODS = 5  # a state this many periods old at a reset still starts a hold from it
 COMMANDED_TOPIC = '/fjr/controller/commanded'  # the law's torque, before the band (hardware)
 
 
@@ -127,6 +129,7 @@ class ControllerNode(Node):
         self._timing = None  # the run's Timing on a real arm
         self._timing_due = 0  # when the next timing status is due [ns, monotonic]
         self._clamped = 0
+        self._newest = None  # (stamp [ns], x, received [ns]) of the newest state
         self.create_timer(TIMING_S, self._on_timing_timer,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._loop = SubscriptionLoop(self, self._realtime)
@@ -134,7 +137,7 @@ class ControllerNode(Node):
                                                raw=True, with_info=True)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self._reported = {}  # status event -> monotonic time it was last published
-        self._configure()
+        self._configure(self._build())
         self._loop.start()
         self.get_logger().info(f'controller ready: {self._method}, gains {list(self._gains)}, '
                                f'commands tagged {self.tag}')
@@ -175,32 +178,55 @@ class ControllerNode(Node):
                               f'{len(joints)} ({", ".join(joints)}): give one rotor per joint, '
                               'or none for <joint>_rotor')
         follower = Follower(setup, *(parameter_value(self, name, pending) for name in (
-            'reference', 'hold_pose', 'plan_start', 'plan_durations', 'hardware')))
+            'reference', 'hold_pose', 'plan_start', 'plan_durations', 'hardware')),
+            hold_from=self._recent_state(setup))
         return (follower, setup.gains, config.controller.method, joints, rotors, payload,
                 protocol.settings_digest(sections), setup.period_ns)
 
-    def _configure(self, built=None):
-        """Apply `built` (a `_build()`: made now if not given); under the lock."""
-        (self._follower, self._gains, self._method, self._joints, self._rotors, payload,
-         digest, period_ns) = built or self._build()
-        self._publish_timing(final=True)  # of the run this reset ends
-        self._timing = Timing(period_ns) if self._follower.hardware else None
-        self._clamped = 0
-        self._commanded.name = list(self._joints)
-        n = len(self._joints)
-        self._generation += 1
-        dim = self._command.layout.dim[0]
-        dim.size = dim.stride = n
-        dim.label = f'{self._instance}.{self._generation}'
-        self._commanded.header.frame_id = dim.label  # which reset's law torques these are
-        self._n = n
-        self._indices = JointOrders(self._joints, self._rotors)  # bounded: ORDERS_KEPT orders
-        self._reported.clear()
+    def _recent_state(self, setup):
+        """(stamp [ns], x) of the newest state if it came within RECENT_PERIODS, else None.
+
+        A hold on a real arm starts from it (fjr_controller.follower: its Stop is built here,
+        outside the loop); an older one (states stopped) or one of another arm is not used.
+        """
+        newest = self._newest
+        if newest is None or len(newest[1]) != 4 * setup.chain.n:
+            return None
+        stamp, x, received = newest
+        if time.time_ns() - received > RECENT_PERIODS * setup.period_ns:
+            return None
+        return stamp, x
+
+    def _configure(self, built):
+        """Apply `built` (a `_build()`); then the ended run's final timing and the reset status.
+
+        Only the swap of what the loop reads holds the loop's lock: with a new Timing's arrays,
+        the percentiles and both statuses under it, states waited 2.4 ms here. The final timing
+        goes out before the reset status, on one publisher: a supervisor that has the reset
+        status has the timing too.
+        """
+        (follower, gains, method, joints, rotors, payload, digest, period_ns) = built
+        timing = Timing(period_ns) if follower.hardware else None
+        with self._loop.lock:
+            ended = (self._timing, self.tag, self._clamped)
+            self._follower, self._gains, self._method = follower, gains, method
+            self._joints, self._rotors = joints, rotors
+            self._timing, self._clamped = timing, 0
+            self._commanded.name = list(joints)
+            self._generation += 1
+            dim = self._command.layout.dim[0]
+            dim.size = dim.stride = len(joints)
+            dim.label = f'{self._instance}.{self._generation}'
+            self._commanded.header.frame_id = dim.label  # which reset's law torques these are
+            self._indices = JointOrders(joints, rotors)  # bounded: ORDERS_KEPT orders
+            self._reported.clear()
+        if ended[0] is not None:
+            self._publish_status(OK, 'timing', self._timing_values(*ended, final=True))
         self._publish_status(OK, 'reset', {
             'event': protocol.RESET, 'tag': self.tag, 'generation': self._generation,
             'request': self.get_parameter('request').value,
-            'method': self._method, 'gains': list(self._gains), 'payload_kg': payload,
-            'rotor_joints': list(self._rotors or rotor_names(self._joints)), 'settings': digest,
+            'method': method, 'gains': list(gains), 'payload_kg': payload,
+            'rotor_joints': list(rotors or rotor_names(joints)), 'settings': digest,
             'state_publishers': self._state_sub.get_publisher_count(),
             'command_subscribers': self._command_pub.get_subscription_count()})
 
@@ -210,8 +236,7 @@ class ControllerNode(Node):
         except (ConfigError, PathError) as error:
             response.success, response.message = False, str(error)
             return response
-        with self._loop.lock:
-            self._configure(built)
+        self._configure(built)
         response.success = True
         response.message = f'{self._method}, gains {list(self._gains)}, commands tagged {self.tag}'
         return response
@@ -235,6 +260,7 @@ class ControllerNode(Node):
         if self._timing is not None:
             self._timing.state(ns)
         x = state_from_joints(indices, position, velocity)
+        self._newest = (ns, x, received)
         try:
             answer = self._follower.answer(ns, x)
         except LawRefusedError as refusal:
@@ -258,14 +284,19 @@ class ControllerNode(Node):
             if time.monotonic_ns() >= self._timing_due:
                 self._publish_timing()
 
-    def _publish_timing(self, final=False):
-        """The run's timing as a `timing` status (on a real arm: `hardware`); under the lock."""
+    def _publish_timing(self):
+        """The run's timing so far as a `timing` status (on a real arm); under the lock."""
         if self._timing is None:
             return
         self._timing_due = time.monotonic_ns() + round(TIMING_S * 1e9)
-        figures = {**self._timing.summary(), 'clamped_commands': self._clamped}
-        self._publish_status(OK, 'timing', {'event': protocol.TIMING, 'tag': self.tag,
-                                            'final': final, **figures})
+        self._publish_status(OK, 'timing', self._timing_values(self._timing, self.tag,
+                                                               self._clamped))
+
+    @staticmethod
+    def _timing_values(timing, tag, clamped, final=False):
+        """A `timing` status's values: the figures of `timing`, the run's `tag`, its clamps."""
+        return {'event': protocol.TIMING, 'tag': tag, 'final': final, **timing.summary(),
+                'clamped_commands': clamped}
 
     def _refuse(self, event, stamp, reason, torque=None):
         """No command for the state stamped `stamp` [ns]: why, at once, then every REPORT_S."""
@@ -280,7 +311,7 @@ class ControllerNode(Node):
 
     def _publish_status(self, level, message, values):
         """A `fjr/controller` status (fjr_sim.protocol)."""
-        self._diag_pub.publish(status_array(self.get_clock().now().to_msg(),
+        self._diag_pub.publish(status_array(self.get_clock().now().nanoseconds,
                                             protocol.CONTROLLER_STATUS, level, message,
                                             'fjr_controller', values))
 

@@ -136,10 +136,19 @@ def timing_fault(timing, period_ns, unanswered_max, p99_max_periods):
     A state answered later than its period gets its command a period late or more: beyond
     `unanswered_max` of the states, or a latency p99 beyond `p99_max_periods` periods, the run
     measured the computer the loop ran on more than the arm (a machine too loaded or too slow
-    for the rate). No timing status at all is a fault too: nothing shows the loop kept up.
+    for the rate). So is a state rate off controller.rate_hz by more than that share: a driver
+    that skips states (joint_state_broadcaster's real-time publisher drops one while the last
+    is still going out) or runs at another update_rate. No timing status at all is a fault
+    too: nothing shows the loop kept up.
     """
     if not timing.get('states'):
         return 'the controller reported no timing for the run: nothing shows it kept up'
+    rate, nominal = timing['rate_hz'], 1e9 / period_ns
+    if abs(rate - nominal) > unanswered_max * nominal:
+        return (f'{STATE_TOPIC} came at {rate:.4g} Hz, not at controller.rate_hz '
+                f'{nominal:.4g} Hz (at most {unanswered_max:.1%} off): the driver skipped '
+                'states, or it runs at another rate (its update_rate); a verdict would judge '
+                'another loop than the one configured')
     share, p99_ms = timing['unanswered_share'], timing['latency_p99_ms']
     period_ms = period_ns / 1e6
     if share > unanswered_max or p99_ms > p99_max_periods * period_ms:

@@ -15,8 +15,9 @@ A real arm behind ros2_control gives /joint_states and takes the command topic, 
 5. after the stop, holds, evaluates the path part from the measured states and their stamps
    (fjr_dlcc.hardware_run), records the run as a rosbag2 folder, and writes summary.json;
 6. a run whose control loop did not keep up (the controller's timing: more than
-   `timing_unanswered_max` of its states unanswered within their period, or a latency p99 over
-   `timing_p99_max_periods` periods) is a fault, not a verdict (exit 1), and so is one whose
+   `timing_unanswered_max` of its states unanswered within their period, a state rate off the
+   configured one by more than that share, or a latency p99 over `timing_p99_max_periods`
+   periods) is a fault, not a verdict (exit 1), and so is one whose
    capture lacks a law torque the controller counted or a state one answers (capture_fault).
 
 With `search:=true` it is the guided DLCC (fjr_dlcc.guided_search): it prints "mount X kg, then

@@ -581,8 +581,8 @@ class PlantNode(Node):
 
     def _publish_status(self, level, message, values):
         """A `fjr/plant` status (fjr_sim.protocol) stamped with the plant's time."""
-        stamp = stamp_of(self._plant.steps * self._period_ns)
-        self._diag_pub.publish(status_array(stamp, protocol.PLANT_STATUS, level, message,
+        self._diag_pub.publish(status_array(self._plant.steps * self._period_ns,
+                                            protocol.PLANT_STATUS, level, message,
                                             'fjr_sim', values))
 
     def _stop_timer(self, join=False):

@@ -229,13 +229,20 @@ def test_a_driver_that_stops_mid_path_aborts_naming_joint_states(ros_workspace,
                                                                  hardware_domain, tmp_path):
     """SIGSTOP of the emulated arm on the path: exit 1 within 5 s, /joint_states named.
 
-    The summary says why with passed false; the recording so far opens with rosbags.
+    The summary says why with passed false; the recording so far opens with rosbags. The run
+    keeps the cores awake (--keep-cores-awake): while it lasts, the launcher has one idle
+    spinner (fjr_sim.cores_awake) per core of its own.
     """
-    run = Launch(ros_workspace, hardware_domain, tmp_path, '--payload', '0.5')
+    run = Launch(ros_workspace, hardware_domain, tmp_path, '--payload', '0.5',
+                 '--keep-cores-awake')
     run.wait_for('on the path')
     children = Path(f'/proc/{run.popen.pid}/task/{run.popen.pid}/children').read_text().split()
-    arm = next(int(p) for p in children if any(a.endswith(b'/lib/fjr/plant') for a in Path(
-        f'/proc/{p}/cmdline').read_bytes().split(b'\0')))
+    commands = {int(p): Path(f'/proc/{p}/cmdline').read_bytes().split(b'\0') for p in children}
+    arm = next(p for p, command in commands.items()
+               if any(a.endswith(b'/lib/fjr/plant') for a in command))
+    spinners = [p for p, command in commands.items() if any(b'SCHED_IDLE' in a for a in command)]
+    assert len(spinners) == len(os.sched_getaffinity(run.popen.pid)), commands
+    assert 'keeping the cores awake' in run.output()
     os.kill(arm, signal.SIGSTOP)
     start = time.monotonic()
     try:

@@ -125,6 +125,30 @@ def test_a_hold_at_rest_stays_and_one_from_motion_comes_to_rest(paper_config):
     assert max(abs(v) for v in plant.state[4:]) < 1e-9
 
 
+def test_a_hold_from_a_state_before_the_reset_builds_nothing_in_the_loop(paper_config,
+                                                                          monkeypatch):
+    """hold_from=(stamp, x): the Stop of x timed from stamp, built when the Follower is.
+
+    Reference: the hold that builds its Stop at its first state, given that state (x at the
+    stamp), bit for bit at the next state; with Stop made to fail after construction, the
+    follower still answers. In the simulation (not hardware) hold_from is not used: its stamps
+    restart with every trial.
+    """
+    import fjr_controller.follower as follower_module
+
+    setup = setup_trial(paper_config, 0.5)
+    states = simulate_fast(setup).states
+    stamp, x, y = 7_000_000, tuple(states[2500]), tuple(states[2501])
+    at_first = Follower(setup_trial(paper_config, 0.5), 'hold', hardware=True)
+    at_first.answer(stamp, x)
+    before = Follower(setup_trial(paper_config, 0.5), 'hold', hardware=True,
+                      hold_from=(stamp, x))
+    monkeypatch.setattr(follower_module, 'Stop', None)  # a Stop built now would fail
+    assert before.answer(stamp + setup.period_ns, y) == at_first.answer(
+        stamp + setup.period_ns, y)
+    assert Follower(setup, 'hold', hold_from=(stamp, x)).t0 is None
+
+
 def test_the_follower_clamps_to_the_band_on_a_real_arm_only(paper_config):
     """Hardware: the command is the law's clamped by eq. 9 at the measured rotor speed."""
     setup = setup_trial(paper_config, 0.0)
@@ -424,11 +448,17 @@ def test_a_real_time_loop_that_cannot_keep_up_yields_a_share_of_its_core():
 def test_a_run_whose_loop_did_not_keep_up_is_no_verdict():
     """timing_fault: over the share of late answers or the p99 bound, or no timing: a reason.
 
-    Reference: the bounds written out (1 ms period: 10 % of the states, p99 3 ms).
+    Reference: the bounds written out (1 ms period: 10 % of the states and of the rate, p99
+    3 ms).
     """
     period = 1_000_000
-    kept_up = {'states': 8000, 'unanswered_share': 0.05, 'latency_p99_ms': 1.5}
+    kept_up = {'states': 8000, 'rate_hz': 1000.0, 'unanswered_share': 0.05,
+               'latency_p99_ms': 1.5}
     assert timing_fault(kept_up, period, 0.1, 3.0) == ''
+    assert timing_fault({**kept_up, 'rate_hz': 901.0}, period, 0.1, 3.0) == ''
+    for rate in (899.0, 1101.0):  # a driver that skips states, or one at another rate
+        assert f'came at {rate:.4g} Hz, not at controller.rate_hz 1000 Hz' in timing_fault(
+            {**kept_up, 'rate_hz': rate}, period, 0.1, 3.0)
     assert 'did not keep up: 54.0%' in timing_fault({**kept_up, 'unanswered_share': 0.54},
                                                     period, 0.1, 3.0)
     assert 'latency p99 39.4 ms' in timing_fault({**kept_up, 'latency_p99_ms': 39.4}, period,
