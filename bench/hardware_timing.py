@@ -2,6 +2,7 @@
 
     python bench/hardware_timing.py                 # 60 s idle, cores kept awake, CPU hog
     python bench/hardware_timing.py --seconds 20 --conditions idle,awake,idle,awake
+    python bench/hardware_timing.py --seconds 20 --conditions idle,idle --echo
 
 Builds the package (as run.sh does, bench/ros_speed.py's helpers), then per condition starts
 fjr's emulated arm (`ros2 run fjr plant` in mode free: a simulated arm stepped at 1 kHz on the
@@ -20,6 +21,11 @@ side by side in one run: `idle`; `awake`, the cores kept from halting as
 `launch_hardware --keep-cores-awake` does (fjr_sim.cores_awake: an idle-priority spinner per
 core, PM QoS); `hog`, one busy-looping process per core at normal priority. Spinners and hogs
 are ended by pid after. DDS stays on this host; every process it starts is stopped.
+
+`--echo`: per condition, after the controller, the emulated arm again for --seconds, answered
+by bench/c_echo.py (a C thread that answers each state at once with zero torques, no
+interpreter, no law: `echo_*`), and the ratio of its latency p99 to the controller's: the
+floor under any controller on this machine, and how far fjr's is above it.
 """
 
 import argparse
@@ -41,8 +47,13 @@ from ros_speed import build_workspace, workspace_environment  # noqa: E402
 
 from fjr_dlcc.launch_study import start, stop  # noqa: E402  (no rclpy at import)
 from fjr_sim.cores_awake import CoresAwake  # noqa: E402
+from fjr_sim.realtime import make_realtime  # noqa: E402
 
 PAPER = REPO / 'config' / 'paper.yaml'
+ECHO_FIGURES = tuple(f'echo_{name}' for name in (
+    'states', 'realtime', 'latency_p50_ms', 'latency_p99_ms', 'latency_max_ms', 'arrival_p50_ms',
+    'arrival_p99_ms', 'sent_p99_ms', 'transport_p50_ms', 'transport_p99_ms', 'handoff_p50_ms',
+    'handoff_p99_ms', 'processing_p50_ms', 'processing_p99_ms', 'unanswered_share'))
 FIGURES = ('states', 'rate_hz', 'latency_p50_ms', 'latency_p99_ms', 'latency_max_ms',
            'arrival_p50_ms', 'arrival_p99_ms', 'sent_p50_ms', 'sent_p99_ms', 'transport_p50_ms',
            'transport_p99_ms', 'handoff_p50_ms', 'handoff_p99_ms', 'processing_p50_ms',
@@ -104,6 +115,23 @@ def timing_status(domain, seconds):
     finally:
         node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+def measure_echo(env, domain, seconds):
+    """The emulated arm answered by bench/c_echo.py for `seconds`: its figures, `echo_` before."""
+    env = dict(env, ROS_DOMAIN_ID=str(domain))
+    arm = start('plant', ['--params-file', str(PAPER), '-p', 'use_sim_time:=false', '-p',
+                          'mode:=free', '-p', 'command_timeout:=0.1'], env, no_stdin=True,
+                realtime=True)
+    try:
+        done = subprocess.run([sys.executable, str(REPO / 'bench' / 'c_echo.py'), '--seconds',
+                               str(seconds), '--joints', '2', '--period-ns', '1000000'],
+                              env=env, check=True, capture_output=True, text=True,
+                              preexec_fn=make_realtime)  # all of it, as the controller's
+    finally:
+        stop(arm)
+    return {f'echo_{k}': f'{v:.4g}' if isinstance(v, float) else str(v)
+            for k, v in json.loads(done.stdout.splitlines()[-1]).items()}
 
 
 def measure(env, domain, seconds):
@@ -168,6 +196,9 @@ def main(argv=None):
                              f'{", ".join(CONDITIONS)})')
     parser.add_argument('--host-seconds', type=float, default=10.0,
                         help="the machine's own wake-ups before each condition [s]")
+    parser.add_argument('--echo', action='store_true',
+                        help='per condition, the arm answered by bench/c_echo.py as well: the '
+                             'floor under a controller here (`echo_`)')
     parser.add_argument('--domain', type=int, default=150 + os.getpid() % 80)
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix='fjr-timing-') as top:
@@ -182,10 +213,16 @@ def main(argv=None):
             with load(condition):
                 host = host_wakeups(args.host_seconds)
                 results[label] = {**measure(env, args.domain, args.seconds), **host}
+                if args.echo:
+                    results[label].update(measure_echo(env, args.domain, args.seconds))
+                    ratio = (float(results[label]['echo_latency_p99_ms'])
+                             / float(results[label]['latency_p99_ms']))
+                    results[label]['echo_over_fjr_latency_p99'] = f'{ratio:.3g}'
     print(f'\nthe controller at 1 kHz against the emulated arm, {args.seconds:g} s each')
     print('| figure | ' + ' | '.join(results) + ' |')
     print('|---|' + '---:|' * len(results))
-    for figure in FIGURES:
+    shown = FIGURES + ((*ECHO_FIGURES, 'echo_over_fjr_latency_p99') if args.echo else ())
+    for figure in shown:
         print(f'| {figure} | ' + ' | '.join(r.get(figure, '-') for r in results.values()) + ' |')
     return 0
 

@@ -41,7 +41,7 @@ class Sent(NamedTuple):
     rc: int  # its return code (0: RCL_RET_OK)
 
 
-def _flags():
+def rcl_flags():
     """The compiler's include folders and libraries: the wheels' under this prefix."""
     prefix = Path(sysconfig.get_path('data'))
     include = prefix / 'include'
@@ -56,7 +56,7 @@ def _flags():
 
 def _library():
     """The loaded C library, its functions typed."""
-    lib = c_library('fjr_timed_sender', SOURCE.read_text(), _flags())
+    lib = c_library('fjr_timed_sender', SOURCE.read_text(), rcl_flags())
     if lib is None:
         raise SenderError('the emulated arm sends its states from compiled C and needs a C '
                           'compiler: on Debian, apt-get install gcc')
