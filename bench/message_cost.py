@@ -10,6 +10,9 @@ In one process and one private ROS domain (DDS on this host), side by side:
   it), against taken as bytes and decoded by fjr_ros.cdr.decode_joint_state (what the
   controller node does). Each take waits for its own message, so it includes the delivery.
 The arm is config/paper.yaml's: two joints and their rotors, positions, velocities, efforts.
+* a status: the controller's timing status (its values after 20,000 states, fjr_controller
+  .timing) built as rclpy's DiagnosticArray with its KeyValues and published, against encoded
+  by fjr_ros.status.status_array and published as bytes (what every fjr node does).
 """
 
 import argparse
@@ -21,7 +24,10 @@ import time
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'  # before rclpy can load
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from fjr_controller.timing import Timing
 from fjr_ros.cdr import decode_joint_state, encode_joint_state
+from fjr_ros.status import status_array
+from fjr_sim.protocol import text
 
 NAMES = ('joint1', 'joint2', 'joint1_rotor', 'joint2_rotor')
 
@@ -34,6 +40,18 @@ def per_message_us(count, action):
     return (time.perf_counter_ns() - start) / count / 1e3
 
 
+def timing_values():
+    """A controller's timing status values after 20,000 states answered (fjr_controller.timing)."""
+    timing = Timing(1_000_000)
+    for k in range(20_000):
+        stamp = k * 1_000_000
+        timing.state(stamp)
+        timing.answered_state(stamp, stamp + 120_000, stamp + 290_000, stamp + 25_000,
+                              stamp + 85_000)
+    return {'event': 'timing', 'tag': '/controller#0123abcd.1', 'final': False,
+            **timing.summary(), 'clamped_commands': 0}
+
+
 def main(argv=None):
     """Print the per-message costs and their ratios."""
     parser = argparse.ArgumentParser(description=__doc__,
@@ -42,9 +60,11 @@ def main(argv=None):
     parser.add_argument('--domain', type=int, default=150 + os.getpid() % 80)
     args = parser.parse_args(argv)
 
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     import rclpy
     from rclpy.context import Context
     from sensor_msgs.msg import JointState
+    from std_msgs.msg import Header
 
     context = Context()
     rclpy.init(context=context, domain_id=args.domain)
@@ -78,6 +98,22 @@ def main(argv=None):
                 decode(taken[0])
             return act
 
+        status_pub = node.create_publisher(DiagnosticArray, '/bench_diagnostics', 10)
+        values = timing_values()
+
+        def status_message(k):  # as fjr_ros.status built it before
+            stamp = node.get_clock().now().to_msg()
+            status = DiagnosticStatus(level=DiagnosticStatus.OK, name='fjr/controller',
+                                      message='timing', hardware_id='fjr_controller',
+                                      values=[KeyValue(key=key, value=text(value))
+                                              for key, value in values.items()])
+            status_pub.publish(DiagnosticArray(header=Header(stamp=stamp), status=[status]))
+
+        def status_bytes(k):
+            status_pub.publish(status_array(node.get_clock().now().nanoseconds,
+                                            'fjr/controller', 0, 'timing', 'fjr_controller',
+                                            values))
+
         deadline = time.monotonic() + 10.0  # both subscriptions matched
         while (message_pub.get_subscription_count() < 1 or bytes_pub.get_subscription_count() < 1
                ) and time.monotonic() < deadline:
@@ -90,11 +126,13 @@ def main(argv=None):
                                                       lambda m: (m.name, m.position))),
                 per_message_us(args.count, round_trip(bytes_pub, as_bytes, True,
                                                       decode_joint_state))),
+            'a timing status, built and published': (per_message_us(args.count, status_message),
+                                                     per_message_us(args.count, status_bytes)),
         }
     finally:
         node.destroy_node()
         rclpy.try_shutdown(context=context)
-    print(f'\none /joint_states message, mean of {args.count} [µs]')
+    print(f'\none message, mean of {args.count} [µs]')
     print('| figure | rclpy message | fjr CDR bytes | ratio |')
     print('|---|---:|---:|---:|')
     for figure, (rclpy_us, cdr_us) in figures.items():

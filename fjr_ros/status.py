@@ -1,9 +1,9 @@
 """diagnostic_msgs statuses from key-value mappings (fjr_sim.protocol's statuses), as CDR.
 
-A node publishes the bytes (rclpy publishes bytes as they are): encoding them here
-(fjr_ros.cdr) takes half the time of building rclpy's DiagnosticArray with its KeyValues, 0.10
-against 0.19 ms for a controller's timing status here, time a node's loop or its executor holds
-the interpreter for.
+A node publishes the bytes (rclpy publishes bytes as they are): a controller's timing status
+encoded here (fjr_ros.cdr) and published took 49 µs, against 84 µs as rclpy's DiagnosticArray
+with its KeyValues (bench/message_cost.py), time a node's loop or its executor holds the
+interpreter for.
 """
 
 from fjr_ros.cdr import DiagnosticStatus, encode_diagnostic_array
