@@ -17,9 +17,9 @@ and its driver publishes a stamped state every period. FreeRun is that, around f
   more after a state went out (`sent`) with no command since (the hardware interface's command
   timeout: counted from when states went out, not from their stamps, so the states of a burst
   the emulator could not send in time do not count against the controller), until a command
-  is held again: once timed out, the periods of a burst that began before a new command came
-  stay at zero (a timeout the burst itself would reach before the command came is not seen:
-  a command's receipt restarts the wait);
+  is held again: each period is judged by the wait in force when it began, so the periods of
+  a burst that began before a new command came stay at zero once timed out, and those of a
+  burst that reached the timeout before the command came go to zero from there;
 * the payload is what is mounted: the plant's truth, unknown to the controller;
 * its punctuality: how late each state went out after its due time (`sent`), counted from the
   first command of the current command tag on (the loop closed; a controller's reset changes
@@ -56,6 +56,7 @@ class FreeRun:
         self.timeout_ns = timeout_ns
         self._command = tuple(hold)  # until the first command comes
         self._waiting_since = None  # when the first state after the last command went out
+        self._waits = deque()  # (ended_ns, since_ns): waits a command received since ended
         self._received_ns = None  # when the last command was received (None: not said)
         self.timed_out = False  # the torque is zero since the command timeout
         self._began = False  # the state at start was published
@@ -76,6 +77,8 @@ class FreeRun:
             self._tag, self._lateness, self._sent_after_period = tag, Histogram(), 0
         self._pending.append((received_ns, tuple(tau)))
         self._began_commands = True
+        if self._waiting_since is not None and received_ns is not None:
+            self._waits.append((received_ns, self._waiting_since))  # for periods before it
         self._waiting_since, self._received_ns = None, received_ns
 
     def advance(self, now_ns):
@@ -127,7 +130,10 @@ class FreeRun:
         while self._pending and (self._pending[0][0] is None or self._pending[0][0] <= begins):
             self._command = self._pending.popleft()[1]  # received by the time it began
             self.timed_out = False  # a command holds again from here, not from its receipt
-        if self._waiting_since is not None and begins - self._waiting_since >= self.timeout_ns:
+        while self._waits and self._waits[0][0] <= begins:
+            self._waits.popleft()  # a command received by then ended that wait
+        since = self._waits[0][1] if self._waits else self._waiting_since
+        if since is not None and begins - since >= self.timeout_ns:
             self.timed_out = True  # from this period on, not from the call (a burst's time)
         return self._sample(self.plant.step(self._torque()))
 

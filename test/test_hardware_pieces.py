@@ -294,6 +294,30 @@ def test_after_a_timeout_a_new_command_holds_from_the_period_after_it_came(paper
     assert not run.timed_out
 
 
+def test_a_burst_that_reaches_the_timeout_before_the_command_came_goes_to_zero(paper_config):
+    """The wait in force when a period began decides it, though the command came before the call.
+
+    Reference: the timeout rule of fjr_sim.free_run written out: a 5-period timeout started by
+    the state sent at 1 period; a command received at 8.5 periods, before the periods from 1
+    are integrated late in one burst: 1 to 5 with the first command, 6 to 8 at zero (their
+    wait had reached the timeout), 9 and 10 with the new command. Before, the command's
+    receipt ended the wait for the whole burst: no period went to zero.
+    """
+    c = paper_config
+    period = c.controller.period_ns
+    run = FreeRun(Plant(c.robot, c.motor, c.plant, 0.0, period, (0.2, 1.2, 0.2, 1.2, 0, 0, 0, 0)),
+                  period, 0, (0.0, 0.0), timeout_ns=5 * period)
+    run.command((0.1, 0.2), '', 0)
+    samples = run.advance(period)  # the start, then period 0 → 1
+    run.sent(samples[-1], period)
+    run.command((0.3, 0.4), '', 8 * period + period // 2)
+    samples += run.advance(11 * period)  # periods 1 … 10, late, in one burst
+    applied = {s.stamp_ns // period - 1: s.applied for s in samples[1:]}  # by period start
+    assert [applied[k] for k in range(0, 11)] == [*[(0.1, 0.2)] * 6, *[(0.0, 0.0)] * 3,
+                                                 (0.3, 0.4), (0.3, 0.4)], applied
+    assert not run.timed_out
+
+
 def test_the_emulated_arm_counts_how_late_its_states_went_out(paper_config):
     """From a tag's first command on; reference: numpy's percentiles of the delays, to one bin.
 
