@@ -268,6 +268,20 @@ def test_the_command_timeout_runs_from_a_state_sent_after_the_command(paper_conf
     assert applied[8] == (0.3, 0.4) and applied[9] == (0.0, 0.0), applied
 
 
+def waiting_from_the_first_period(c):
+    """A FreeRun with a 5-period timeout, a command at 0, its first period's state sent at 1.
+
+    (run, samples so far, period [ns]).
+    """
+    period = c.controller.period_ns
+    run = FreeRun(Plant(c.robot, c.motor, c.plant, 0.0, period, (0.2, 1.2, 0.2, 1.2, 0, 0, 0, 0)),
+                  period, 0, (0.0, 0.0), timeout_ns=5 * period)
+    run.command((0.1, 0.2), '', 0)
+    samples = run.advance(period)  # the start, then period 0 → 1
+    run.sent(samples[-1], period)
+    return run, samples, period
+
+
 def test_after_a_timeout_a_new_command_holds_from_the_period_after_it_came(paper_config):
     """Zero torque stays over the periods of a burst that began before the command came.
 
@@ -276,13 +290,7 @@ def test_after_a_timeout_a_new_command_holds_from_the_period_after_it_came(paper
     received at 8.5 periods, the periods from 7 integrated late in one burst: 7 and 8 still at
     zero, 9 and 10 with the command.
     """
-    c = paper_config
-    period = c.controller.period_ns
-    run = FreeRun(Plant(c.robot, c.motor, c.plant, 0.0, period, (0.2, 1.2, 0.2, 1.2, 0, 0, 0, 0)),
-                  period, 0, (0.0, 0.0), timeout_ns=5 * period)
-    run.command((0.1, 0.2), '', 0)
-    samples = run.advance(period)  # the start, then period 0 → 1
-    run.sent(samples[-1], period)
+    run, samples, period = waiting_from_the_first_period(paper_config)
     samples += run.advance(7 * period)  # to 7: the period beginning at 6 timed out
     assert run.timed_out
     run.command((0.3, 0.4), '', 8 * period + period // 2)
@@ -303,13 +311,7 @@ def test_a_burst_that_reaches_the_timeout_before_the_command_came_goes_to_zero(p
     wait had reached the timeout), 9 and 10 with the new command. Before, the command's
     receipt ended the wait for the whole burst: no period went to zero.
     """
-    c = paper_config
-    period = c.controller.period_ns
-    run = FreeRun(Plant(c.robot, c.motor, c.plant, 0.0, period, (0.2, 1.2, 0.2, 1.2, 0, 0, 0, 0)),
-                  period, 0, (0.0, 0.0), timeout_ns=5 * period)
-    run.command((0.1, 0.2), '', 0)
-    samples = run.advance(period)  # the start, then period 0 → 1
-    run.sent(samples[-1], period)
+    run, samples, period = waiting_from_the_first_period(paper_config)
     run.command((0.3, 0.4), '', 8 * period + period // 2)
     samples += run.advance(11 * period)  # periods 1 … 10, late, in one burst
     applied = {s.stamp_ns // period - 1: s.applied for s in samples[1:]}  # by period start
