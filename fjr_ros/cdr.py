@@ -39,7 +39,7 @@ _ZEROS = bytes(8)
 _NS = 1_000_000_000
 
 # diagnostic_msgs/msg/DiagnosticStatus levels fjr writes
-OK, ERROR = 0, 2
+OK, WARN, ERROR = 0, 1, 2
 
 
 @dataclass(frozen=True)

@@ -6,10 +6,10 @@ with its KeyValues (bench/message_cost.py), time a node's loop or its executor h
 interpreter for.
 """
 
-from fjr_ros.cdr import DiagnosticStatus, encode_diagnostic_array
+from fjr_ros.cdr import ERROR, OK, WARN, DiagnosticStatus, encode_diagnostic_array
 from fjr_sim.protocol import text
 
-OK, WARN, ERROR = 0, 1, 2  # diagnostic_msgs/msg/DiagnosticStatus levels
+__all__ = ('ERROR', 'OK', 'WARN', 'status_array')  # the levels are fjr_ros.cdr's
 
 
 def status_array(stamp_ns, name, level, message, hardware_id, values):
